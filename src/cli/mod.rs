@@ -1,0 +1,127 @@
+//! Command definitions (clap derive). Each command lives in its own file and only
+//! turns arguments into library calls.
+
+mod friction;
+mod geometry;
+mod info;
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use knee_sim::Params;
+
+/// A usage error found after parsing (exit status 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+const ABOUT: &str = "Real-time forward-dynamic simulation of a total knee replacement: \
+contact, friction, ligaments, wear and creep, as a ROS 2 node and offline tools.";
+
+const AFTER_HELP: &str = "\
+Every command takes --params-file FILE (ROS 2 YAML: `knee_sim: ros__parameters: ...`)
+and -p NAME:=VALUE overrides, spelled as --ros-args spells them. SI units everywhere.
+
+Examples:
+  knee_sim friction --model A2 --pressure 5e6 --speed 0.01
+  knee_sim simulate --cycles 3 --out run.mcap --summary run.json
+  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10
+  knee_sim geometry --out geom/
+
+Exit status: 0 success, 1 the run failed, 2 bad input (parameters, files, arguments).";
+
+/// knee_sim: tibiofemoral joint dynamics of a total knee replacement.
+#[derive(Debug, Parser)]
+#[command(name = "knee_sim", version, about = ABOUT, after_help = AFTER_HELP)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Parameters shared by every command that runs the physics.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ParamArgs {
+    /// ROS 2 params YAML (`knee_sim: ros__parameters: ...`); repeatable, later files win.
+    #[arg(long = "params-file", value_name = "FILE")]
+    pub params_file: Vec<PathBuf>,
+    /// Set one parameter, as `--ros-args -p` does: NAME:=VALUE (e.g. friction.mu_c:=0.1);
+    /// repeatable, applied after the files.
+    #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
+    pub param: Vec<String>,
+}
+
+impl ParamArgs {
+    /// Defaults, then files, then overrides; validated.
+    pub fn load(&self) -> knee_sim::Result<Params> {
+        knee_sim::params::ros::load(
+            &self.params_file,
+            &self.param,
+            knee_sim::params::ros::NODE_NAME,
+        )
+    }
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the ROS 2 node: subscribe to flexion and load, step the dynamics in real time,
+    /// publish pose, contact, friction and wear.
+    #[command(
+        after_help = "Example:\n  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10"
+    )]
+    Node(Pending),
+    /// Run the physics offline, as fast as the machine allows.
+    #[command(
+        after_help = "Example:\n  knee_sim simulate --cycles 3 --out run.mcap --summary run.json"
+    )]
+    Simulate(Pending),
+    /// Publish a bag's topics with their recorded timing, like `ros2 bag play`.
+    #[command(after_help = "Example:\n  knee_sim replay bags/walking.mcap --clock --rate 1.0")]
+    Replay(Pending),
+    /// Damage from a recorded run: wear (methods i, ii, iii), cross-shear, creep.
+    #[command(after_help = "Example:\n  knee_sim wear run.mcap --method all --cycles 5e6")]
+    Wear(Pending),
+    /// Run one of the paper's studies as a parameter sweep and write a report.
+    #[command(
+        after_help = "Example:\n  knee_sim study params/studies/friction_models.yaml --out study/"
+    )]
+    Study(Pending),
+    /// Write gait bags: the built-in level-walking profile, or one converted from CSV/.sto.
+    #[command(after_help = "Example:\n  knee_sim gait --out bags/walking.mcap --cycles 5")]
+    Gait(Pending),
+    /// Write the built-in implant's STLs and report the tibial grid for a mesh size.
+    Geometry(geometry::GeometryArgs),
+    /// Tabulate and plot the friction coefficient μ(speed, pressure) of any friction law.
+    Friction(friction::FrictionArgs),
+    /// Topics, types, counts, rates and duration of an MCAP file, like `ros2 bag info`.
+    Info(info::InfoArgs),
+}
+
+/// A command that arrives with a later feature. Accepts any arguments.
+#[derive(Debug, Clone, Args)]
+pub struct Pending {
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// Arguments of the full command (not yet implemented).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    pub rest: Vec<String>,
+}
+
+impl Command {
+    pub fn run(self) -> anyhow::Result<()> {
+        match self {
+            Command::Node(_) => pending("node", "the ROS 2 node"),
+            Command::Simulate(_) => pending("simulate", "forward dynamics"),
+            Command::Replay(_) => pending("replay", "MCAP replay"),
+            Command::Wear(_) => pending("wear", "the wear and creep analysis"),
+            Command::Study(_) => pending("study", "the paper's studies"),
+            Command::Gait(_) => pending("gait", "gait bags"),
+            Command::Geometry(a) => a.run(),
+            Command::Friction(a) => a.run(),
+            Command::Info(a) => a.run(),
+        }
+    }
+}
+
+fn pending(cmd: &str, feature: &str) -> anyhow::Result<()> {
+    anyhow::bail!("`knee_sim {cmd}` arrives with {feature}; not in this build yet")
+}
