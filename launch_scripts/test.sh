@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Every test of knee_sim, on a fresh machine: installs what the tests need, builds with
+# the package registries reachable, then runs the whole suite offline inside a private
+# network namespace with only loopback (DDS must never see a real interface).
+#   launch_scripts/test.sh [extra cargo test args]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# System tools the tests use: ip (iproute2), unshare (util-linux).
+missing=()
+command -v ip >/dev/null 2>&1 || missing+=(iproute2)
+command -v unshare >/dev/null 2>&1 || missing+=(util-linux)
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "test.sh: installing ${missing[*]}"
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
+fi
+
+# Python peers (independent MCAP readers, Cyclone DDS) in .venv.
+if [ -f launch_scripts/setup_venv.sh ]; then
+  bash launch_scripts/setup_venv.sh
+  export KNEE_SIM_PYTHON="$PWD/.venv/bin/python"
+fi
+
+# Build everything first (needs crates.io), then test offline in the namespace.
+cargo test --no-run
+exec launch_scripts/netns.sh cargo test --offline "$@"

@@ -1,0 +1,39 @@
+# knee_sim: every parameter with its default value and unit (ROS 2 params file).
+# Use: knee_sim <command> --params-file params/default.yaml [-p NAME:=VALUE ...]
+#      ros2 run ... --ros-args --params-file params/default.yaml
+knee_sim:
+  ros__parameters:
+    use_sim_time: false           # follow /clock (rosgraph_msgs/msg/Clock) instead of the wall clock
+    publish_rate: 200.0           # Hz, femur pose / twist / tf
+    pressure_rate: 50.0           # Hz, contact pressure, contact state, friction wrench
+    input_timeout: 0.5            # s, input age after which the node reports WARN and holds the last input
+    localhost_only: true          # restrict DDS to the loopback interface
+    overrun_policy: fall_behind   # fall_behind | coarsen: what the node does when physics cannot keep up
+    body:
+      mass: 7.5                   # kg, femur mass M (paper §5.1)
+      inertia: [0.4516, 0.0213, 0.4516]  # kg·m², principal moments about femur x, y, z
+      side: right                 # right | left; right knee: +Z points medially
+    friction:
+      model: B2                   # A1 A2 A3 B1 B2 B3 C1 (paper Table 1), none, or a law by name
+      mu_c: 0.065                 # -, kinetic (Coulomb) coefficient
+      mu_s: 0.1                   # -, static (peak) coefficient
+      v0: 0.005                   # m/s, velocity scale of the ramp / Stribeck laws
+      xi: 10.0                    # s/m, Stribeck decay rate
+    contact:
+      mesh_size: 0.0004           # m, projected spacing of the tibial node grid on XZ
+      relaxation_time: 0.0001     # s, Kelvin–Voigt relaxation time tau
+      youngs_modulus: 463000000.0 # Pa, polyethylene E
+      poisson_ratio: 0.46         # -, polyethylene nu
+    geometry:
+      femur_stl: ""               # path, femoral component STL; empty = built-in implant
+      insert_stl: ""              # path, tibial insert STL; empty = built-in implant
+    ligaments:
+      enabled: true               # include ligament forces
+      epsilon1: 0.03              # -, toe-region strain eps1 of the Blankevoort law (toe ends at 2·eps1)
+    integrator:
+      tolerance: 0.000005         # -, RKF45 error tolerance on the scaled local error
+      min_step: 0.00005           # s, minimum step (accepted and counted below it)
+      max_step: 0.001             # s, maximum step
+    gait:
+      body_weight: 75.0           # kg, subject body weight of the built-in profile
+      cycle_duration: 1.1         # s, one gait cycle of the built-in profile

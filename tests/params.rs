@@ -1,0 +1,219 @@
+//! The ROS 2 parameter path: params files, -p overrides, and the error messages users see.
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::PathBuf;
+
+use knee_sim::params::ros::{self, entries_from_yaml, entry_from_override, NODE_NAME};
+use knee_sim::{Error, Params};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn load_text(text: &str, overrides: &[&str]) -> knee_sim::Result<Params> {
+    let ov: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    if text.is_empty() {
+        return ros::load(&[] as &[PathBuf], &ov, NODE_NAME);
+    }
+    let mut f = tempfile(text);
+    f.flush().unwrap();
+    ros::load(&[f.path.clone()], &ov, NODE_NAME)
+}
+
+struct Temp {
+    path: PathBuf,
+    file: std::fs::File,
+}
+impl Write for Temp {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.file.write(b)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+impl Drop for Temp {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+fn tempfile(text: &str) -> Temp {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let path = std::env::temp_dir().join(format!(
+        "knee_sim_params_{}_{}.yaml",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let mut file = std::fs::File::create(&path).unwrap();
+    file.write_all(text.as_bytes()).unwrap();
+    Temp { path, file }
+}
+
+fn param_err(r: knee_sim::Result<Params>) -> (String, String) {
+    match r {
+        Err(Error::Param { key, message }) => (key, message),
+        other => panic!("expected a parameter error, got {other:?}"),
+    }
+}
+
+#[test]
+fn default_yaml_lists_every_parameter_with_its_default_value() {
+    let path = repo().join("params/default.yaml");
+    let text = std::fs::read_to_string(&path).expect("params/default.yaml exists");
+    let entries = entries_from_yaml(&text, &path, NODE_NAME).unwrap();
+    let in_file: BTreeSet<String> = entries.iter().map(|e| e.0.clone()).collect();
+    let all: BTreeSet<String> = Params::default()
+        .to_flat()
+        .into_iter()
+        .map(|e| e.0)
+        .collect();
+    let missing: Vec<_> = all.difference(&in_file).collect();
+    assert!(missing.is_empty(), "params/default.yaml lacks {missing:?}");
+    let loaded = ros::load(&[path], &[], NODE_NAME).unwrap();
+    assert_eq!(
+        loaded,
+        Params::default(),
+        "default.yaml values differ from Params::default()"
+    );
+    // every line that sets a value documents its unit or meaning in a comment
+    for line in text.lines() {
+        let t = line.trim();
+        if t.contains(": ") && !t.starts_with('#') && !t.ends_with(':') {
+            assert!(t.contains('#'), "no comment on `{t}`");
+        }
+    }
+}
+
+#[test]
+fn nested_and_dotted_keys_mean_the_same() {
+    let nested = load_text(
+        "knee_sim:\n  ros__parameters:\n    friction:\n      mu_c: 0.12\n    contact:\n      mesh_size: 0.0006\n",
+        &[],
+    )
+    .unwrap();
+    let dotted = load_text(
+        "knee_sim:\n  ros__parameters:\n    friction.mu_c: 0.12\n    contact.mesh_size: 0.0006\n",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(nested, dotted);
+    assert_eq!(nested.friction.mu_c, 0.12);
+    assert_eq!(nested.contact.mesh_size, 0.0006);
+}
+
+#[test]
+fn overrides_apply_after_files_and_integers_become_doubles() {
+    let p = load_text(
+        "knee_sim:\n  ros__parameters:\n    publish_rate: 100.0\n    friction.mu_c: 0.12\n",
+        &["friction.mu_c:=0.2", "publish_rate:=300"],
+    )
+    .unwrap();
+    assert_eq!(p.friction.mu_c, 0.2);
+    assert_eq!(p.publish_rate, 300.0);
+}
+
+#[test]
+fn wildcard_and_namespaced_node_sections_apply_other_nodes_do_not() {
+    let p = load_text(
+        "/**:\n  ros__parameters:\n    use_sim_time: true\n/robot/knee_sim:\n  ros__parameters:\n    publish_rate: 150.0\nother_node:\n  ros__parameters:\n    not_ours: 1\n",
+        &[],
+    )
+    .unwrap();
+    assert!(p.use_sim_time);
+    assert_eq!(p.publish_rate, 150.0);
+}
+
+#[test]
+fn misspelt_key_names_the_key_and_the_nearest_valid_names() {
+    let (key, msg) = param_err(load_text(
+        "knee_sim:\n  ros__parameters:\n    friction:\n      mu_k: 0.1\n",
+        &[],
+    ));
+    assert_eq!(key, "friction.mu_k");
+    assert!(msg.contains("unknown parameter"), "{msg}");
+    assert!(msg.contains("`friction.mu_c`"), "{msg}");
+
+    let (key, msg) = param_err(load_text("", &["contatc.mesh_size:=0.0004"]));
+    assert_eq!(key, "contatc.mesh_size");
+    assert!(msg.contains("`contact.mesh_size`"), "{msg}");
+}
+
+#[test]
+fn out_of_range_value_names_the_range() {
+    let (key, msg) = param_err(load_text(
+        "knee_sim:\n  ros__parameters:\n    friction.mu_c: -0.1\n",
+        &[],
+    ));
+    assert_eq!(key, "friction.mu_c");
+    assert!(
+        msg.contains("out of range") && msg.contains("allowed"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn wrong_type_and_bad_enum_value_say_what_is_allowed() {
+    let (key, msg) = param_err(load_text("", &["friction.mu_c:=abc"]));
+    assert_eq!(key, "friction.mu_c");
+    assert!(msg.contains("expected a double"), "{msg}");
+
+    let (key, msg) = param_err(load_text("", &["friction.model:=Z9"]));
+    assert_eq!(key, "friction.model");
+    assert!(
+        msg.contains("Z9") && msg.contains("allowed") && msg.contains("A1"),
+        "{msg}"
+    );
+
+    let (key, msg) = param_err(load_text("", &["use_sim_time:=3.5"]));
+    assert_eq!(key, "use_sim_time");
+    assert!(msg.contains("expected a bool"), "{msg}");
+}
+
+#[test]
+fn a_group_given_a_value_is_explained() {
+    let (key, msg) = param_err(load_text("", &["friction:=0.1"]));
+    assert_eq!(key, "friction");
+    assert!(
+        msg.contains("group") && msg.contains("friction.mu_c"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn malformed_files_and_overrides_are_reported_with_their_origin() {
+    let r = load_text("knee_sim:\n  friction:\n    mu_c: 0.1\n", &[]);
+    assert!(
+        matches!(&r, Err(Error::ParamFile { message, .. }) if message.contains("ros__parameters")),
+        "{r:?}"
+    );
+    let r = load_text("other:\n  ros__parameters:\n    a: 1\n", &[]);
+    assert!(
+        matches!(&r, Err(Error::ParamFile { message, .. }) if message.contains("knee_sim")),
+        "{r:?}"
+    );
+    let r = load_text("knee_sim: [unclosed\n", &[]);
+    assert!(matches!(r, Err(Error::ParamFile { .. })), "{r:?}");
+    assert!(matches!(
+        entry_from_override("friction.mu_c=0.1"),
+        Err(Error::Override { .. })
+    ));
+    let missing = ros::load(&["/nonexistent/knee.yaml"], &[], NODE_NAME);
+    assert!(matches!(missing, Err(Error::ParamFile { .. })));
+}
+
+#[test]
+fn flat_listing_round_trips_through_with() {
+    let p = Params::default();
+    for (name, value) in p.to_flat() {
+        let q = p
+            .with(&name, value)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(q, p, "{name}");
+    }
+    let q = p
+        .with("friction.mu_s", serde_yaml_ng::Value::from(0.15))
+        .unwrap();
+    assert_eq!(q.friction.mu_s, 0.15);
+}
