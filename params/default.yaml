@@ -12,7 +12,7 @@ knee_sim:
     body:
       mass: 7.5                   # kg, femur mass M (paper §5.1)
       inertia: [0.4516, 0.0213, 0.4516]  # kg·m², principal moments about femur x, y, z
-      side: right                 # right | left; right knee: +Z points medially
+      side: right                 # right | left; frame is right-handed (X anterior, Y superior): +Z lateral for a right knee
     friction:
       model: B2                   # A1 A2 A3 B1 B2 B3 C1 (paper Table 1), none, or a law by name
       mu_c: 0.065                 # -, kinetic (Coulomb) coefficient
@@ -30,6 +30,13 @@ knee_sim:
     ligaments:
       enabled: true               # include ligament forces
       epsilon1: 0.03              # -, toe-region strain eps1 of the Blankevoort law (toe ends at 2·eps1)
+      bundles: [MCLd, MCLs, LCL, PCLal, PCLpm]  # bundle names of the strand table (pCAP also available)
+      stiffness_scale: 1.0        # -, factor on every strand stiffness
+      strands_file: ""            # path, strand table CSV (columns as src/data/ligaments_gc6_dm.csv); empty = built-in
+      wrapping: true              # wrap collateral ligaments over cylinders at the insert rims
+      wrap_radius: 0.005          # m, radius of the rim wrapping cylinders
+      wrap_half_width: 0.0397     # m, medial-lateral half-width where the rim cylinders touch the insert
+      wrap_height: 0.008          # m, height of the rim cylinder axes above the insert base
     integrator:
       tolerance: 0.000005         # -, RKF45 error tolerance on the scaled local error
       min_step: 0.00005           # s, minimum step (accepted and counted below it)

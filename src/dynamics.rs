@@ -6,14 +6,15 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::params::{check, Section};
 
-/// Which knee is modelled; fixes which way +Z points (SPEC §1).
+/// Which knee is modelled; fixes which way +Z points anatomically (SPEC §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum KneeSide {
-    /// Right knee: +Z points medially (as in the GC6 implant files). Default.
+    /// Right knee. The frame is right-handed with X anterior and Y superior, so
+    /// +Z = X × Y points to the subject's right: laterally. Default.
     #[default]
     Right,
-    /// Left knee: mirror image, +Z points laterally.
+    /// Left knee: +Z points medially.
     Left,
 }
 

@@ -243,12 +243,7 @@ fn coerce(key: &str, default: &Value, value: Value) -> Result<Value> {
             return Ok(Value::String(n.to_string()));
         }
         (Value::Sequence(d), Value::Sequence(v)) => {
-            if d.len() != v.len() && !d.is_empty() {
-                return Err(Error::param(
-                    key,
-                    format!("expected a list of {} values, got {}", d.len(), v.len()),
-                ));
-            }
+            // Lengths of fixed-size arrays are checked by serde when the tree is read.
             let template = d.first().cloned().unwrap_or(Value::Null);
             let items = v
                 .iter()
