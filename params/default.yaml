@@ -44,3 +44,9 @@ knee_sim:
     gait:
       body_weight: 75.0           # kg, subject body weight of the built-in profile
       cycle_duration: 1.1         # s, one gait cycle of the built-in profile
+    wear:
+      enabled: true               # accumulate wear during the run
+      archard_factor: 2.2e-16     # m³/(N·m), Archard wear factor of method i
+      cs_floor: 0.001             # -, floor of the cross-shear ratio in methods ii and iii
+      cycles: 5000000.0           # -, cycles in service for extrapolated wear and creep
+      update_every: 0             # cycles between insert-surface updates with wear (0 = never)

@@ -14,7 +14,9 @@
 //! Y superior, Z medial–lateral); femur frame xyz at the femoral component's reference
 //! point; rotation `R = R_z(φ)·R_x(θ)·R_y(ψ)`. SI units everywhere at interfaces.
 
+pub mod analysis;
 pub mod contact;
+pub mod creep;
 pub mod dynamics;
 pub mod error;
 pub mod friction;
@@ -25,6 +27,7 @@ pub mod kinematics;
 pub mod ligament;
 pub mod params;
 pub mod record;
+pub mod wear;
 
 pub use error::{Error, Result};
 pub use params::Params;

@@ -32,6 +32,7 @@ use crate::gait::GaitParams;
 use crate::geometry::GeometryParams;
 use crate::integrator::IntegratorParams;
 use crate::ligament::LigamentParams;
+use crate::wear::WearParams;
 
 /// A section of the parameter tree: deserialisable, with a default, and able to check
 /// its own ranges. `prefix` is the section's dotted name (`"friction"`), used to name
@@ -82,6 +83,8 @@ pub struct Params {
     pub integrator: IntegratorParams,
     /// Built-in gait profile and gait input handling.
     pub gait: GaitParams,
+    /// Wear and creep.
+    pub wear: WearParams,
 }
 
 impl Default for Params {
@@ -100,6 +103,7 @@ impl Default for Params {
             ligaments: LigamentParams::default(),
             integrator: IntegratorParams::default(),
             gait: GaitParams::default(),
+            wear: WearParams::default(),
         }
     }
 }
@@ -118,6 +122,7 @@ impl Params {
         self.ligaments.validate("ligaments")?;
         self.integrator.validate("integrator")?;
         self.gait.validate("gait")?;
+        self.wear.validate("wear")?;
         Ok(())
     }
 
