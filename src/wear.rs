@@ -399,7 +399,7 @@ mod tests {
     fn kang_and_abdelgaied_by_hand() {
         // Kang: CS = 0.1, σ̄ = 5 MPa: exp(−13.1 + 0.19·ln 0.1 − 1.45) mm³/(N·m)
         let k = kang_factor(0.1, 5e6, 1e-3);
-        let by_hand = (-13.1f64 + 0.19 * (-2.302_585_093) - 1.45).exp() * 1e-9;
+        let by_hand = (-13.1f64 + 0.19 * (-std::f64::consts::LN_10) - 1.45).exp() * 1e-9;
         assert!((k / by_hand - 1.0).abs() < 1e-9);
         // Abdelgaied: C = (8.5173e-65 + 9.3652e-60·0.1)^(1/6.7454)
         let c = abdelgaied_coefficient(0.1, 1e-3);
