@@ -1,0 +1,579 @@
+//! The simulation: a static [`Model`] (validated once), the mutable [`State`]
+//! (t, q, q̇, wear accumulators) and scratch [`Data`] (contacts, forces), as MuJoCo
+//! splits mjModel and mjData.
+//!
+//! One evaluation of the equations of motion is a chain of small stages:
+//!
+//! ```text
+//! kinematics → contact detection → pressures → friction → ligaments → accelerations
+//! ```
+//!
+//! and [`Simulation::step`] integrates it with the adaptive RKF45 of
+//! [`crate::integrator`].
+//!
+//! **State vector** (12 components, SI): `y = [X(3) m, φ θ ψ rad, Ẋ(3) m/s, φ̇ θ̇ ψ̇ rad/s]`.
+//! With the flexion prescribed, `φ`, `φ̇` are taken from the input at every stage time
+//! (their derivatives are the input's `φ̇`, `φ̈`) and reset to the input after each step,
+//! so they never drift.
+//!
+//! **Error scales.** The integrator's tolerance is applied to each component divided by
+//! a physical scale ([`ErrorScales`], `integrator.*_scale`): the default 5e-6 with a
+//! position scale of 1e-3 m means a local error of 5 nm per step in X, small against the
+//! tens of µm of contact penetration; angles use 1e-3 rad (5 µrad), velocities
+//! 1e-2 m/s and 1e-1 rad/s.
+//!
+//! **Wear.** After every accepted step of length h, each node in contact adds
+//! `σ, u_t, |F_μ|` of the step's last stage evaluation (at t + h/2 for Fehlberg's pair:
+//! a midpoint rule) times h to its [`NodeAccumulator`].
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::dynamics::{self, Accelerations, Flexion, Wrench};
+use crate::error::{Error, Result};
+use crate::friction::Friction;
+use crate::integrator::{ErrorWeights, OdeSystem, Rkf45, StepReport, StepStats};
+use crate::kinematics;
+use crate::ligament::{LigamentSet, StrandState};
+use crate::wear::{NodeAccumulator, WearNode};
+use crate::Params;
+
+/// Dimension of the state vector.
+pub const DIM: usize = 12;
+
+/// Names of the state components (for error messages).
+pub const STATE_NAMES: [&str; DIM] = [
+    "X", "Y", "Z", "flexion", "abduction", "rotation", "Xdot", "Ydot", "Zdot", "flexion_dot",
+    "abduction_dot", "rotation_dot",
+];
+
+/// Inputs of the musculoskeletal model at time t.
+pub trait Input {
+    /// Flexion φ [rad], φ̇ [rad/s], φ̈ [rad/s²] at t [s].
+    fn flexion(&self, t: f64) -> (f64, f64, f64);
+    /// External load on the femur (global frame, about the femur origin) at t [s]:
+    /// everything but contact and ligaments (muscles, hip reaction, gravity, inertia).
+    fn load(&self, t: f64) -> Wrench;
+}
+
+/// The femur's pose and twist at one evaluation (global frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FemurKinematics {
+    /// Origin position X [m].
+    pub x: Vector3<f64>,
+    /// Rotation femur → tibia.
+    pub r: Matrix3<f64>,
+    /// Origin velocity Ẋ [m/s].
+    pub xd: Vector3<f64>,
+    /// Angular velocity ω (global) [rad/s].
+    pub omega: Vector3<f64>,
+    /// Euler angles q = [φ, θ, ψ] [rad] and rates [rad/s].
+    pub q: Vector3<f64>,
+    /// q̇ [rad/s].
+    pub qd: Vector3<f64>,
+}
+
+/// Per-condyle contact result of one evaluation (0 medial, 1 lateral).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CondyleResult {
+    /// Normal contact force on the femur [N] (global).
+    pub force: Vector3<f64>,
+    /// Its moment about the femur origin [N·m].
+    pub moment: Vector3<f64>,
+    /// Friction force on the femur [N].
+    pub friction_force: Vector3<f64>,
+    /// Its moment about the femur origin [N·m].
+    pub friction_moment: Vector3<f64>,
+    /// Contact area [m²].
+    pub area: f64,
+    /// Maximum pressure [Pa].
+    pub max_pressure: f64,
+    /// Centre of pressure [m] (global; zero when not in contact).
+    pub centre_of_pressure: Vector3<f64>,
+    /// Nodes in contact.
+    pub nodes: usize,
+    /// Deepest penetration [m] (positive).
+    pub max_depth: f64,
+}
+
+/// One node in contact, as the wear and output code see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactNode {
+    /// Index of the node in the tibial grid.
+    pub index: usize,
+    /// Position on the insert [m] (global).
+    pub position: Vector3<f64>,
+    /// Pressure σ [Pa].
+    pub pressure: f64,
+    /// Tangential slip velocity of the femur over the node [m/s] (global).
+    pub slip: Vector3<f64>,
+    /// Friction force magnitude on the node [N] (traction × area).
+    pub friction: f64,
+    /// Condyle: 0 medial, 1 lateral.
+    pub condyle: u8,
+}
+
+/// The contact stage: detection, pressures, friction and resultants. Implemented by the
+/// elastic-foundation contact of [`crate::contact`]; tests may supply analytic ones.
+pub trait ContactStage: Send {
+    /// Evaluate contact and friction at a pose. Writes per-condyle results.
+    fn evaluate(
+        &mut self,
+        pose: &FemurKinematics,
+        friction: &Friction,
+        out: &mut [CondyleResult; 2],
+    ) -> Result<()>;
+    /// The nodes in contact at the last evaluation.
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactNode));
+    /// What the wear code needs of every grid node (position, area, thickness,
+    /// compartment), in grid order.
+    fn wear_nodes(&self) -> Vec<WearNode>;
+}
+
+/// Per-component error scales of the integrator (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorScales {
+    /// Position scale [m].
+    pub position: f64,
+    /// Angle scale [rad].
+    pub angle: f64,
+    /// Velocity scale [m/s].
+    pub velocity: f64,
+    /// Angular velocity scale [rad/s].
+    pub angular_velocity: f64,
+}
+
+impl Default for ErrorScales {
+    fn default() -> Self {
+        ErrorScales {
+            position: 1e-3,
+            angle: 1e-3,
+            velocity: 1e-2,
+            angular_velocity: 1e-1,
+        }
+    }
+}
+
+impl ErrorScales {
+    fn weights(&self) -> ErrorWeights {
+        let mut scale = vec![0.0; DIM];
+        for i in 0..3 {
+            scale[i] = self.position;
+            scale[3 + i] = self.angle;
+            scale[6 + i] = self.velocity;
+            scale[9 + i] = self.angular_velocity;
+        }
+        ErrorWeights {
+            scale,
+            relative: 0.0,
+        }
+    }
+}
+
+/// The static model: parameters and everything built from them once.
+pub struct Model {
+    /// The validated parameters it was built from.
+    pub params: Params,
+    /// Femur mass [kg].
+    pub mass: f64,
+    /// Principal inertia [kg·m²] (body frame).
+    pub inertia: Vector3<f64>,
+    /// Ligament strands (None when `ligaments.enabled` is false).
+    pub ligaments: Option<LigamentSet>,
+    /// Friction law.
+    pub friction: Friction,
+    /// Flexion prescribed (normal use) or free (tests of conservation laws).
+    pub prescribed_flexion: bool,
+    /// Integrator error scales.
+    pub scales: ErrorScales,
+}
+
+impl Model {
+    /// Build the parts of the model that need no geometry. Validates `params`.
+    pub fn new(params: &Params) -> Result<Model> {
+        params.validate()?;
+        let ligaments = if params.ligaments.enabled {
+            Some(LigamentSet::from_params(&params.ligaments, params.body.side)?)
+        } else {
+            None
+        };
+        Ok(Model {
+            params: params.clone(),
+            mass: params.body.mass,
+            inertia: Vector3::from(params.body.inertia),
+            ligaments,
+            friction: Friction::from_params(&params.friction)?,
+            prescribed_flexion: true,
+            scales: ErrorScales::default(),
+        })
+    }
+}
+
+/// The mutable state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    /// Time [s].
+    pub t: f64,
+    /// `[X, q, Ẋ, q̇]` (see the module docs).
+    pub y: [f64; DIM],
+    /// Wear accumulators of the current cycle, one per grid node.
+    pub wear: Vec<NodeAccumulator>,
+}
+
+impl State {
+    /// Femur origin X [m].
+    pub fn x(&self) -> Vector3<f64> {
+        Vector3::new(self.y[0], self.y[1], self.y[2])
+    }
+    /// Euler angles q [rad].
+    pub fn q(&self) -> Vector3<f64> {
+        Vector3::new(self.y[3], self.y[4], self.y[5])
+    }
+    /// Ẋ [m/s].
+    pub fn xd(&self) -> Vector3<f64> {
+        Vector3::new(self.y[6], self.y[7], self.y[8])
+    }
+    /// q̇ [rad/s].
+    pub fn qd(&self) -> Vector3<f64> {
+        Vector3::new(self.y[9], self.y[10], self.y[11])
+    }
+    /// Set X, q, Ẋ, q̇.
+    pub fn set(&mut self, x: Vector3<f64>, q: Vector3<f64>, xd: Vector3<f64>, qd: Vector3<f64>) {
+        self.y[0..3].copy_from_slice(x.as_slice());
+        self.y[3..6].copy_from_slice(q.as_slice());
+        self.y[6..9].copy_from_slice(xd.as_slice());
+        self.y[9..12].copy_from_slice(qd.as_slice());
+    }
+}
+
+/// Scratch of one evaluation: every force in its own buffer, so each can be inspected
+/// or switched off.
+#[derive(Debug, Clone, Default)]
+pub struct Data {
+    /// Pose and twist of the evaluation.
+    pub kin: Option<FemurKinematics>,
+    /// External load [N, N·m].
+    pub external: Wrench,
+    /// Normal contact resultant.
+    pub contact: Wrench,
+    /// Friction resultant.
+    pub friction: Wrench,
+    /// Ligament resultant.
+    pub ligament: Wrench,
+    /// Per-condyle contact results (0 medial, 1 lateral).
+    pub condyles: [CondyleResult; 2],
+    /// Strand states.
+    pub strands: Vec<StrandState>,
+    /// Accelerations and the flexion constraint moment.
+    pub acc: Accelerations,
+}
+
+/// The pipeline as an ODE system for the integrator.
+struct System<'a> {
+    model: &'a Model,
+    contact: Option<&'a mut (dyn ContactStage + 'static)>,
+    data: &'a mut Data,
+    input: &'a dyn Input,
+}
+
+impl OdeSystem for System<'_> {
+    fn derivatives(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<()> {
+        evaluate(
+            self.model,
+            self.contact.as_deref_mut(),
+            self.data,
+            self.input,
+            t,
+            y,
+        )?;
+        let d = &*self.data;
+        let kin = d.kin.expect("set by evaluate");
+        dydt[0..3].copy_from_slice(kin.xd.as_slice());
+        dydt[3..6].copy_from_slice(kin.qd.as_slice());
+        dydt[6..9].copy_from_slice(d.acc.x_dd.as_slice());
+        dydt[9..12].copy_from_slice(d.acc.q_dd.as_slice());
+        Ok(())
+    }
+}
+
+/// One evaluation of the staged pipeline at (t, y); results in `data`.
+pub fn evaluate(
+    model: &Model,
+    contact: Option<&mut (dyn ContactStage + 'static)>,
+    data: &mut Data,
+    input: &dyn Input,
+    t: f64,
+    y: &[f64],
+) -> Result<()> {
+    // 1. kinematics
+    let x = Vector3::new(y[0], y[1], y[2]);
+    let xd = Vector3::new(y[6], y[7], y[8]);
+    let mut q = Vector3::new(y[3], y[4], y[5]);
+    let mut qd = Vector3::new(y[9], y[10], y[11]);
+    let mut phi_dd = 0.0;
+    if model.prescribed_flexion {
+        let (phi, phi_d, phi_ddot) = input.flexion(t);
+        q[0] = phi;
+        qd[0] = phi_d;
+        phi_dd = phi_ddot;
+    }
+    let r = kinematics::rotation(&q);
+    let omega = kinematics::omega_global(&q, &qd);
+    let kin = FemurKinematics {
+        x,
+        r,
+        xd,
+        omega,
+        q,
+        qd,
+    };
+    data.kin = Some(kin);
+    // 2–4. contact detection, pressures, friction
+    data.condyles = Default::default();
+    if let Some(c) = contact {
+        c.evaluate(&kin, &model.friction, &mut data.condyles)?;
+    }
+    data.contact = Wrench::default();
+    data.friction = Wrench::default();
+    for c in &data.condyles {
+        data.contact.force += c.force;
+        data.contact.moment += c.moment;
+        data.friction.force += c.friction_force;
+        data.friction.moment += c.friction_moment;
+    }
+    // 5. ligaments
+    data.ligament = match &model.ligaments {
+        Some(l) => {
+            let w = l.evaluate(&x, &r, &mut data.strands);
+            Wrench {
+                force: w.force,
+                moment: w.moment,
+            }
+        }
+        None => Wrench::default(),
+    };
+    // 6. accelerations
+    data.external = input.load(t);
+    let total = data.external + data.contact + data.friction + data.ligament;
+    let flexion = if model.prescribed_flexion {
+        Flexion::Prescribed { phi_dd }
+    } else {
+        Flexion::Free
+    };
+    data.acc = dynamics::accelerations(model.mass, &model.inertia, &q, &qd, &total, flexion);
+    Ok(())
+}
+
+/// Consecutive minimum-step hits after which the run is declared diverged.
+pub const MAX_CONSECUTIVE_MIN_STEP_HITS: u32 = 5_000;
+
+/// A model, its state and scratch, the contact stage and the integrator.
+pub struct Simulation {
+    /// Static model.
+    pub model: Model,
+    /// Mutable state.
+    pub state: State,
+    /// Scratch of the last evaluation.
+    pub data: Data,
+    /// Contact stage (None: no contact, for tests of the free body).
+    pub contact: Option<Box<dyn ContactStage>>,
+    /// The nodes the wear accumulators refer to.
+    pub wear_nodes: Vec<WearNode>,
+    integrator: Rkf45,
+    consecutive_min_hits: u32,
+}
+
+impl Simulation {
+    /// A simulation at rest at the origin pose (`X = 0`, `q = 0`) with the given
+    /// contact stage.
+    pub fn new(model: Model, contact: Option<Box<dyn ContactStage>>) -> Simulation {
+        let mut integrator =
+            Rkf45::new(&model.params.integrator, DIM).with_weights(model.scales.weights());
+        integrator.set_component_names(STATE_NAMES);
+        let wear_nodes = contact.as_ref().map(|c| c.wear_nodes()).unwrap_or_default();
+        let state = State {
+            t: 0.0,
+            y: [0.0; DIM],
+            wear: vec![NodeAccumulator::default(); wear_nodes.len()],
+        };
+        Simulation {
+            model,
+            state,
+            data: Data::default(),
+            contact,
+            wear_nodes,
+            integrator,
+            consecutive_min_hits: 0,
+        }
+    }
+
+    /// Integrator counters.
+    pub fn stats(&self) -> StepStats {
+        self.integrator.stats()
+    }
+
+    /// Step size the integrator will try next [s].
+    pub fn next_step(&self) -> f64 {
+        self.integrator.next_step()
+    }
+
+    /// Evaluate the pipeline at the current state (fills [`Simulation::data`]).
+    pub fn evaluate(&mut self, input: &dyn Input) -> Result<()> {
+        let y = self.state.y;
+        evaluate(
+            &self.model,
+            self.contact.as_deref_mut(),
+            &mut self.data,
+            input,
+            self.state.t,
+            &y,
+        )
+    }
+
+    /// One accepted adaptive step, never beyond `t_limit`; accumulates wear and checks
+    /// for divergence.
+    pub fn step(&mut self, input: &dyn Input, t_limit: f64) -> Result<StepReport> {
+        let t0 = self.state.t;
+        let report = {
+            let mut sys = System {
+                model: &self.model,
+                contact: self.contact.as_deref_mut(),
+                data: &mut self.data,
+                input,
+            };
+            self.integrator
+                .step(&mut sys, &mut self.state.t, &mut self.state.y, t_limit)
+                .map_err(Error::from)?
+        };
+        if self.model.prescribed_flexion {
+            let (phi, phi_d, _) = input.flexion(self.state.t);
+            self.state.y[3] = phi;
+            self.state.y[9] = phi_d;
+        }
+        // wear from the step's last stage evaluation (midpoint rule)
+        let h = self.state.t - t0;
+        if self.model.params.wear.enabled {
+            if let Some(c) = &self.contact {
+                let acc = &mut self.state.wear;
+                c.for_each_contact(&mut |n: &ContactNode| {
+                    if let Some(a) = acc.get_mut(n.index) {
+                        a.add(n.pressure, &n.slip, n.friction, h);
+                    }
+                });
+            }
+        }
+        self.check_divergence(&report)?;
+        Ok(report)
+    }
+
+    /// Integrate to exactly `t_end`.
+    pub fn advance_to(&mut self, input: &dyn Input, t_end: f64) -> Result<()> {
+        while self.state.t < t_end {
+            self.step(input, t_end)?;
+        }
+        Ok(())
+    }
+
+    fn check_divergence(&mut self, report: &StepReport) -> Result<()> {
+        if report.min_step_hit {
+            self.consecutive_min_hits += 1;
+        } else {
+            self.consecutive_min_hits = 0;
+        }
+        let s = &self.state;
+        let describe = |s: &State| {
+            let x = s.x() * 1e3;
+            let q = s.q().map(f64::to_degrees);
+            format!(
+                "femur at X = ({:.3}, {:.3}, {:.3}) mm, flexion {:.2}°, abduction {:.2}°, rotation {:.2}°",
+                x.x, x.y, x.z, q.x, q.y, q.z
+            )
+        };
+        if self.consecutive_min_hits > MAX_CONSECUTIVE_MIN_STEP_HITS {
+            return Err(Error::Diverged {
+                t: s.t,
+                message: format!(
+                    "the minimum step was hit {} times in a row; {}",
+                    self.consecutive_min_hits,
+                    describe(s)
+                ),
+            });
+        }
+        for (i, c) in self.data.condyles.iter().enumerate() {
+            let thickness = self
+                .wear_nodes
+                .iter()
+                .map(|n| n.thickness)
+                .fold(f64::INFINITY, f64::min);
+            if c.max_depth > thickness {
+                return Err(Error::Diverged {
+                    t: s.t,
+                    message: format!(
+                        "{} penetration {:.3} mm exceeds the insert thickness {:.3} mm; {}",
+                        if i == 0 { "medial" } else { "lateral" },
+                        c.max_depth * 1e3,
+                        thickness * 1e3,
+                        describe(s)
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Total mechanical energy of the femur relative to the external load's potential,
+    /// for a constant external force `f_ext` and no external moment: kinetic energy
+    /// − f_ext·X [J] (contact and ligament potentials not included).
+    pub fn kinetic_energy(&self) -> f64 {
+        let s = &self.state;
+        0.5 * self.model.mass * s.xd().norm_squared()
+            + dynamics::rotational_energy(&self.model.inertia, &s.q(), &s.qd())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Free;
+    impl Input for Free {
+        fn flexion(&self, _t: f64) -> (f64, f64, f64) {
+            (0.0, 0.0, 0.0)
+        }
+        fn load(&self, _t: f64) -> Wrench {
+            Wrench::default()
+        }
+    }
+
+    fn free_body() -> Simulation {
+        let mut p = Params::default();
+        p.ligaments.enabled = false;
+        p.friction.model = crate::friction::ModelName::None;
+        let mut m = Model::new(&p).unwrap();
+        m.prescribed_flexion = false;
+        // An asymmetric body (three distinct moments) tumbling freely.
+        m.inertia = Vector3::new(0.4516, 0.0213, 0.30);
+        Simulation::new(m, None)
+    }
+
+    #[test]
+    fn torque_free_asymmetric_body_keeps_energy_and_angular_momentum() {
+        let mut sim = free_body();
+        // spin mostly about the intermediate axis: the unstable, tumbling case
+        sim.state.set(
+            Vector3::zeros(),
+            Vector3::new(0.1, 0.2, -0.1),
+            Vector3::new(0.01, 0.0, 0.0),
+            Vector3::new(0.3, 0.05, 2.0),
+        );
+        let e0 = sim.kinetic_energy();
+        let l0 = dynamics::angular_momentum(&sim.model.inertia, &sim.state.q(), &sim.state.qd());
+        sim.advance_to(&Free, 2.0).unwrap();
+        let e1 = sim.kinetic_energy();
+        let l1 = dynamics::angular_momentum(&sim.model.inertia, &sim.state.q(), &sim.state.qd());
+        assert!(((e1 - e0) / e0).abs() < 1e-6, "energy {e0} -> {e1}");
+        assert!((l1 - l0).norm() / l0.norm() < 1e-6, "momentum {l0:?} -> {l1:?}");
+        // uniform translation
+        assert!((sim.state.x().x - 0.02).abs() < 1e-12);
+        assert!(sim.stats().accepted > 10);
+    }
+}
