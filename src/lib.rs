@@ -24,6 +24,7 @@ pub mod integrator;
 pub mod kinematics;
 pub mod ligament;
 pub mod params;
+pub mod plot;
 pub mod record;
 
 pub use error::{Error, Result};

@@ -65,26 +65,26 @@ use crate::params::{check, Section};
 #[serde(rename_all = "snake_case")]
 pub enum ModelName {
     /// Table 1 A1: modified Coulomb (ramp below v0), constant μ_c.
-    #[serde(rename = "A1", alias = "a1")]
+    #[serde(rename = "A1")]
     A1,
     /// Table 1 A2: modified Coulomb with Wang's μ_c(σ).
-    #[serde(rename = "A2", alias = "a2")]
+    #[serde(rename = "A2")]
     A2,
     /// Table 1 A3: modified Coulomb with Saikko's μ_c(σ).
-    #[serde(rename = "A3", alias = "a3")]
+    #[serde(rename = "A3")]
     A3,
     /// Table 1 B1: Bengisu–Akay Stribeck, constant μ_c and μ_s.
-    #[serde(rename = "B1", alias = "b1")]
+    #[serde(rename = "B1")]
     B1,
     /// Table 1 B2: Bengisu–Akay Stribeck with Wang's μ_c(σ), μ_s = χ·μ_c. The default.
     #[default]
-    #[serde(rename = "B2", alias = "b2")]
+    #[serde(rename = "B2")]
     B2,
     /// Table 1 B3: Bengisu–Akay Stribeck with Saikko's μ_c(σ), μ_s = χ·μ_c.
-    #[serde(rename = "B3", alias = "b3")]
+    #[serde(rename = "B3")]
     B3,
     /// Table 1 C1: Montes-Seguedo's empirical μ with model A's ramp.
-    #[serde(rename = "C1", alias = "c1")]
+    #[serde(rename = "C1")]
     C1,
     /// Frictionless.
     None,
@@ -115,7 +115,7 @@ pub enum ModelName {
     /// Montes-Seguedo's μ with model A's ramp (= C1).
     MontesSeguedo,
     /// LuGre dynamic friction (bristle state per node), constant μ_c, μ_s.
-    #[serde(rename = "lugre", alias = "lu_gre")]
+    #[serde(rename = "lugre")]
     LuGre,
     /// Dahl dynamic friction (bristle state per node), constant μ_c.
     Dahl,

@@ -405,9 +405,6 @@ fn params_names_load_and_validate() {
         let p = set("friction.model", Value::String(m.as_str().into())).unwrap();
         assert_eq!(p.friction.model, m);
     }
-    // Lower-case preset aliases.
-    let p = set("friction.model", Value::String("b3".into())).unwrap();
-    assert_eq!(p.friction.model, ModelName::B3);
     // Unknown model: the message names the key and the allowed values.
     let e = set("friction.model", Value::String("A9".into())).unwrap_err();
     let msg = e.to_string();

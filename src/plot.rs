@@ -1,0 +1,467 @@
+//! PNG figures (edge module, not physics): line plots with several labelled series,
+//! laid out as panels of one figure, drawn with `plotters`.
+//!
+//! Text is drawn with the DejaVu Sans font embedded in the binary
+//! (`assets/fonts/DejaVuSans.ttf`, Bitstream Vera licence in
+//! `assets/fonts/LICENSE-DejaVu.txt`), registered with plotters under the families
+//! `sans-serif`, `serif` and `monospace`, so figures render on machines without
+//! fontconfig or system fonts.
+//!
+//! ```no_run
+//! use knee_sim::plot::{Axis, Figure, LinePlot, Series};
+//! let panel = LinePlot::new("μ(s)", Axis::log("speed [mm/s]"), Axis::linear("μ [-]"))
+//!     .with_series(Series::new("σ = 5 MPa", vec![(1.0, 0.05), (10.0, 0.1)]));
+//! Figure::new("Friction", vec![panel]).write_png("mu.png".as_ref()).unwrap();
+//! ```
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+
+use crate::error::{Error, Result};
+
+static FONT: &[u8] = include_bytes!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/assets/fonts/DejaVuSans.ttf"
+));
+static REGISTER: Once = Once::new();
+
+/// Register the embedded font with plotters (idempotent; [`Figure::write_png`] calls it).
+pub fn register_fonts() {
+    REGISTER.call_once(|| {
+        for family in ["sans-serif", "serif", "monospace"] {
+            // The font is a fixed, valid TTF; a failure here is a build defect.
+            if plotters::style::register_font(family, FontStyle::Normal, FONT).is_err() {
+                panic!("embedded DejaVuSans.ttf is not a valid font");
+            }
+        }
+    });
+}
+
+/// Axis scale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// Linear.
+    Linear,
+    /// Base-10 logarithmic; non-positive values are left out.
+    Log,
+}
+
+/// One axis: label (with its unit), scale, and an optional fixed range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Label, e.g. `"sliding speed |u_t| [mm/s]"`.
+    pub label: String,
+    /// Scale.
+    pub scale: Scale,
+    /// Fixed (min, max); `None` fits the data.
+    pub range: Option<(f64, f64)>,
+}
+
+impl Axis {
+    /// A linear axis fitted to the data.
+    pub fn linear(label: impl Into<String>) -> Axis {
+        Axis {
+            label: label.into(),
+            scale: Scale::Linear,
+            range: None,
+        }
+    }
+    /// A logarithmic axis fitted to the data.
+    pub fn log(label: impl Into<String>) -> Axis {
+        Axis {
+            label: label.into(),
+            scale: Scale::Log,
+            range: None,
+        }
+    }
+    /// The same axis with a fixed range.
+    pub fn with_range(mut self, min: f64, max: f64) -> Axis {
+        self.range = Some((min, max));
+        self
+    }
+}
+
+/// A labelled polyline. Non-finite points are left out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend text; empty = not in the legend.
+    pub label: String,
+    /// (x, y) points in drawing order.
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Series {
+    /// A series.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            points,
+        }
+    }
+}
+
+/// Where a panel's legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Upper right (default).
+    #[default]
+    UpperRight,
+    /// Upper left.
+    UpperLeft,
+    /// Lower left.
+    LowerLeft,
+    /// Lower right.
+    LowerRight,
+    /// No legend.
+    Hidden,
+}
+
+/// One panel: a title, two axes, several series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinePlot {
+    /// Panel title.
+    pub title: String,
+    /// Horizontal axis.
+    pub x: Axis,
+    /// Vertical axis.
+    pub y: Axis,
+    /// The lines.
+    pub series: Vec<Series>,
+    /// Legend placement.
+    pub legend: Legend,
+}
+
+impl LinePlot {
+    /// An empty panel.
+    pub fn new(title: impl Into<String>, x: Axis, y: Axis) -> LinePlot {
+        LinePlot {
+            title: title.into(),
+            x,
+            y,
+            series: Vec::new(),
+            legend: Legend::default(),
+        }
+    }
+    /// Add a series.
+    pub fn with_series(mut self, s: Series) -> LinePlot {
+        self.series.push(s);
+        self
+    }
+    /// Set the legend placement.
+    pub fn with_legend(mut self, l: Legend) -> LinePlot {
+        self.legend = l;
+        self
+    }
+}
+
+/// A figure: an optional overall title and panels on a grid, `columns` wide.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// Overall title (empty = none).
+    pub title: String,
+    /// Panels, row by row.
+    pub panels: Vec<LinePlot>,
+    /// Panels per row (≥ 1). Default: all in one row.
+    pub columns: usize,
+    /// Size of one panel in pixels. Default 640 × 480.
+    pub panel_size: (u32, u32),
+}
+
+impl Figure {
+    /// All panels side by side.
+    pub fn new(title: impl Into<String>, panels: Vec<LinePlot>) -> Figure {
+        let columns = panels.len().max(1);
+        Figure {
+            title: title.into(),
+            panels,
+            columns,
+            panel_size: (640, 480),
+        }
+    }
+
+    /// Write the figure as PNG to `path`.
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        register_fonts();
+        let io = |m: String| Error::io(path, std::io::Error::other(m));
+        let cols = self.columns.max(1);
+        let rows = self.panels.len().div_ceil(cols).max(1);
+        let title_h = if self.title.is_empty() { 0 } else { 40 };
+        let size = (
+            self.panel_size.0 * cols as u32,
+            self.panel_size.1 * rows as u32 + title_h,
+        );
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
+        let body = if self.title.is_empty() {
+            root.clone()
+        } else {
+            root.titled(&self.title, ("sans-serif", 24))
+                .map_err(|e| io(e.to_string()))?
+        };
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            draw_panel_any(area, panel).map_err(io)?;
+        }
+        root.present().map_err(|e| io(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// The i-th colour of the figure palette (colour-blind-safe, Okabe–Ito order).
+pub fn palette(i: usize) -> RGBColor {
+    const P: [RGBColor; 8] = [
+        RGBColor(0, 114, 178),
+        RGBColor(213, 94, 0),
+        RGBColor(0, 158, 115),
+        RGBColor(204, 121, 167),
+        RGBColor(230, 159, 0),
+        RGBColor(86, 180, 233),
+        RGBColor(0, 0, 0),
+        RGBColor(240, 228, 66),
+    ];
+    P[i % P.len()]
+}
+
+/// `n` values from `a` to `b` (inclusive), evenly spaced.
+pub fn lin_space(a: f64, b: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => vec![],
+        1 => vec![a],
+        _ => (0..n)
+            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+            .collect(),
+    }
+}
+
+/// `n` values from `a` to `b` (inclusive, both > 0), evenly spaced in log10.
+pub fn log_space(a: f64, b: f64, n: usize) -> Vec<f64> {
+    lin_space(a.log10(), b.log10(), n)
+        .into_iter()
+        .map(|e| 10f64.powf(e))
+        .collect()
+}
+
+/// The values 1, 2, 5 × 10^k inside [lo, hi] (lo > 0), ascending.
+pub fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+        return out;
+    }
+    let mut e = lo.log10().floor() as i32 - 1;
+    loop {
+        let d = 10f64.powi(e);
+        if d > hi * 1.000001 {
+            break;
+        }
+        for m in [1.0, 2.0, 5.0] {
+            let v = m * d;
+            if v >= lo * 0.999999 && v <= hi * 1.000001 {
+                out.push(v);
+            }
+        }
+        e += 1;
+    }
+    out
+}
+
+/// `n` items of `v` spread evenly from its first to its last (all of them if n ≥ len).
+pub fn pick_evenly<T: Clone>(v: &[T], n: usize) -> Vec<T> {
+    if n >= v.len() || v.is_empty() {
+        return v.to_vec();
+    }
+    if n == 1 {
+        return vec![v[0].clone()];
+    }
+    (0..n)
+        .map(|i| v[((i * (v.len() - 1)) as f64 / (n - 1) as f64).round() as usize].clone())
+        .collect()
+}
+
+/// A compact tick label: 0.001, 0.05, 2, 1e-05, 2.5e+06.
+pub fn tick_label(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e5).contains(&a) {
+        let s = format!("{:.6}", v);
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        // 1e-5 style with at most three significant digits.
+        let s = format!("{:.2e}", v);
+        match s.split_once('e') {
+            Some((m, e)) => {
+                let m = m.trim_end_matches('0').trim_end_matches('.');
+                format!("{m}e{e}")
+            }
+            None => s,
+        }
+    }
+}
+
+/// The data range of one axis over all series, for its scale.
+fn fit_range(axis: &Axis, values: impl Iterator<Item = f64>) -> (f64, f64) {
+    if let Some(r) = axis.range {
+        return r;
+    }
+    let ok = |v: &f64| v.is_finite() && (axis.scale == Scale::Linear || *v > 0.0);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(ok) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    match axis.scale {
+        Scale::Linear => {
+            if !lo.is_finite() {
+                return (0.0, 1.0);
+            }
+            if hi - lo <= 1e-12 * hi.abs().max(1e-300) {
+                let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+                return (lo - d, hi + d);
+            }
+            let pad = 0.05 * (hi - lo);
+            (lo - pad, hi + pad)
+        }
+        Scale::Log => {
+            if !lo.is_finite() {
+                return (1.0, 10.0);
+            }
+            if hi / lo < 1.0 + 1e-9 {
+                return (lo / 2.0, hi * 2.0);
+            }
+            (lo, hi)
+        }
+    }
+}
+
+fn draw_panel_any<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &LinePlot,
+) -> std::result::Result<(), String> {
+    let xs = fit_range(&p.x, p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
+    let ys = fit_range(&p.y, p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
+    let r = match (p.x.scale, p.y.scale) {
+        (Scale::Linear, Scale::Linear) => draw_panel(area, p, xs.0..xs.1, ys.0..ys.1),
+        (Scale::Log, Scale::Linear) => draw_panel(area, p, (xs.0..xs.1).log_scale(), ys.0..ys.1),
+        (Scale::Linear, Scale::Log) => draw_panel(area, p, xs.0..xs.1, (ys.0..ys.1).log_scale()),
+        (Scale::Log, Scale::Log) => {
+            draw_panel(area, p, (xs.0..xs.1).log_scale(), (ys.0..ys.1).log_scale())
+        }
+    };
+    r.map_err(|e| e.to_string())
+}
+
+fn draw_panel<DB, XS, YS>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &LinePlot,
+    xs: XS,
+    ys: YS,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB: DrawingBackend,
+    XS: AsRangedCoord<Value = f64>,
+    YS: AsRangedCoord<Value = f64>,
+    XS::CoordDescType: ValueFormatter<f64>,
+    YS::CoordDescType: ValueFormatter<f64>,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(xs, ys)?;
+    chart
+        .configure_mesh()
+        .x_desc(p.x.label.as_str())
+        .y_desc(p.y.label.as_str())
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 13))
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let keep_x = |x: f64| x.is_finite() && (p.x.scale == Scale::Linear || x > 0.0);
+    let keep_y = |y: f64| y.is_finite() && (p.y.scale == Scale::Linear || y > 0.0);
+    let mut labelled = false;
+    for (i, s) in p.series.iter().enumerate() {
+        let colour = palette(i);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|&(x, y)| keep_x(x) && keep_y(y))
+            .collect();
+        let drawn = chart.draw_series(LineSeries::new(pts, colour.stroke_width(2)))?;
+        if !s.label.is_empty() {
+            labelled = true;
+            drawn.label(s.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
+            });
+        }
+    }
+    let pos = match p.legend {
+        Legend::UpperRight => SeriesLabelPosition::UpperRight,
+        Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+        Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+        Legend::LowerRight => SeriesLabelPosition::LowerRight,
+        Legend::Hidden => return Ok(()),
+    };
+    if labelled {
+        chart
+            .configure_series_labels()
+            .position(pos)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(120, 120, 120))
+            .draw()?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spacing_helpers() {
+        assert_eq!(lin_space(0.0, 1.0, 3), vec![0.0, 0.5, 1.0]);
+        let l = log_space(1e-3, 1.0, 4);
+        for (a, b) in l.iter().zip([1e-3, 1e-2, 1e-1, 1.0]) {
+            assert!((a - b).abs() < 1e-12 * b);
+        }
+        let v = one_two_five(0.1, 50.0);
+        let want = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0];
+        assert_eq!(v.len(), want.len());
+        for (a, b) in v.iter().zip(want) {
+            assert!((a - b).abs() < 1e-9 * b);
+        }
+        assert_eq!(pick_evenly(&want, 5), vec![0.1, 0.5, 2.0, 10.0, 50.0]);
+        assert_eq!(tick_label(0.005), "0.005");
+        assert_eq!(tick_label(2.0), "2");
+        assert_eq!(tick_label(1e-5), "1e-5");
+        assert_eq!(tick_label(2.5e6), "2.5e6");
+        assert_eq!(tick_label(9.999e-229), "1e-228");
+    }
+
+    #[test]
+    fn writes_a_png_with_log_and_linear_panels() {
+        let dir = std::env::temp_dir().join(format!("knee_sim_plot_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.png");
+        let a = LinePlot::new("log x", Axis::log("speed [mm/s]"), Axis::linear("μ [-]"))
+            .with_series(Series::new("σ = 1 MPa", vec![(0.1, 0.0), (1.0, 0.1), (100.0, 0.05)]))
+            .with_series(Series::new("", vec![(0.5, 0.02), (50.0, 0.04)]));
+        let b = LinePlot::new("log-log", Axis::log("x"), Axis::log("y"))
+            .with_series(Series::new("y = x²", vec![(1.0, 1.0), (10.0, 100.0)]))
+            .with_legend(Legend::LowerRight);
+        Figure::new("test figure", vec![a, b]).write_png(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 1000);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
