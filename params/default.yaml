@@ -18,7 +18,25 @@ knee_sim:
       mu_c: 0.065                 # -, kinetic (Coulomb) coefficient
       mu_s: 0.1                   # -, static (peak) coefficient
       v0: 0.005                   # m/s, velocity scale of the ramp / Stribeck laws
-      xi: 10.0                    # s/m, Stribeck decay rate
+      xi: 10.0                    # s/m, Bengisu–Akay (Stribeck) decay rate
+      coefficient_law: model      # model | constant | wang | saikko | montes_seguedo: overrides the model's coefficient law
+      chi: 1.5384615384615385     # -, mu_s/mu_c for the pressure-dependent laws (B2, B3), >= 1 (0.1/0.065)
+      k_v: 100000.0               # Pa·s/m, viscous traction coefficient (viscous laws, eq. 5–7)
+      delta_v: 1.0                # -, exponent of nonlinear viscous friction (eq. 6)
+      v_q: 0.005                  # m/s, Stribeck velocity of eq. 9 and of LuGre's steady state
+      delta_q: 2.0                # -, Stribeck exponent of eq. 9
+      v_d: 0.0001                 # m/s, Karnopp dead band (eq. 11)
+      c1:
+        srr_min: 0.1              # -, floor of the sliding-to-rolling ratio in Montes-Seguedo's law (C1)
+        v_m_min: 0.001            # m/s, floor of the entrainment speed in C1
+        sigma_max_min: 1000000.0  # Pa, floor of the condyle's maximum pressure in C1
+        mu_max: 0.25              # -, cap of mu in C1
+      lugre:
+        sigma0: 10000.0           # 1/m, bristle stiffness per unit pressure
+        sigma1: 0.1               # s/m, bristle damping per unit pressure
+        sigma2: 0.0               # Pa·s/m, viscous traction coefficient
+      dahl:
+        sigma0: 10000.0           # 1/m, rest stiffness per unit pressure
     contact:
       mesh_size: 0.0004           # m, projected spacing of the tibial node grid on XZ
       relaxation_time: 0.0001     # s, Kelvin–Voigt relaxation time tau

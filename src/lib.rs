@@ -28,6 +28,7 @@ pub mod ligament;
 pub mod params;
 pub mod plot;
 pub mod record;
+pub mod sim;
 pub mod wear;
 
 pub use error::{Error, Result};

@@ -42,8 +42,18 @@ pub const DIM: usize = 12;
 
 /// Names of the state components (for error messages).
 pub const STATE_NAMES: [&str; DIM] = [
-    "X", "Y", "Z", "flexion", "abduction", "rotation", "Xdot", "Ydot", "Zdot", "flexion_dot",
-    "abduction_dot", "rotation_dot",
+    "X",
+    "Y",
+    "Z",
+    "flexion",
+    "abduction",
+    "rotation",
+    "Xdot",
+    "Ydot",
+    "Zdot",
+    "flexion_dot",
+    "abduction_dot",
+    "rotation_dot",
 ];
 
 /// Inputs of the musculoskeletal model at time t.
@@ -192,7 +202,10 @@ impl Model {
     pub fn new(params: &Params) -> Result<Model> {
         params.validate()?;
         let ligaments = if params.ligaments.enabled {
-            Some(LigamentSet::from_params(&params.ligaments, params.body.side)?)
+            Some(LigamentSet::from_params(
+                &params.ligaments,
+                params.body.side,
+            )?)
         } else {
             None
         };
@@ -571,7 +584,10 @@ mod tests {
         let e1 = sim.kinetic_energy();
         let l1 = dynamics::angular_momentum(&sim.model.inertia, &sim.state.q(), &sim.state.qd());
         assert!(((e1 - e0) / e0).abs() < 1e-6, "energy {e0} -> {e1}");
-        assert!((l1 - l0).norm() / l0.norm() < 1e-6, "momentum {l0:?} -> {l1:?}");
+        assert!(
+            (l1 - l0).norm() / l0.norm() < 1e-6,
+            "momentum {l0:?} -> {l1:?}"
+        );
         // uniform translation
         assert!((sim.state.x().x - 0.02).abs() < 1e-12);
         assert!(sim.stats().accepted > 10);

@@ -176,7 +176,7 @@ fn a_group_given_a_value_is_explained() {
     let (key, msg) = param_err(load_text("", &["friction:=0.1"]));
     assert_eq!(key, "friction");
     assert!(
-        msg.contains("group") && msg.contains("friction.mu_c"),
+        msg.contains("group") && msg.contains("mu_c") && msg.contains("`friction."),
         "{msg}"
     );
 }

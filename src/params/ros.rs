@@ -272,18 +272,25 @@ fn coerce(key: &str, default: &Value, value: Value) -> Result<Value> {
 
 fn unknown_key(key: &str, valid: &BTreeMap<String, Value>) -> Error {
     // A group name used as a value: `friction: 0.1`.
-    let children: Vec<&String> = valid
-        .keys()
-        .filter(|k| k.starts_with(&format!("{key}.")))
-        .collect();
+    let prefix = format!("{key}.");
+    let mut children: Vec<&str> = Vec::new();
+    for k in valid.keys().filter_map(|k| k.strip_prefix(&prefix)) {
+        let first = k.split('.').next().unwrap_or(k);
+        if !children.contains(&first) {
+            children.push(first);
+        }
+    }
     if !children.is_empty() {
-        let names: Vec<&str> = children.iter().take(6).map(|s| s.as_str()).collect();
+        let example = valid
+            .keys()
+            .filter_map(|k| k.strip_prefix(&prefix))
+            .find(|k| !k.contains('.'))
+            .unwrap_or(children[0]);
         return Error::param(
             key,
             format!(
-                "is a group of parameters, not a value; it holds {}{}",
-                names.join(", "),
-                if children.len() > 6 { ", …" } else { "" }
+                "is a group of parameters, not a value; set one of its members, e.g. `{key}.{example}`; members: {}",
+                children.join(", ")
             ),
         );
     }
