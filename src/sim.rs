@@ -593,3 +593,177 @@ mod tests {
         assert!(sim.stats().accepted > 10);
     }
 }
+
+/// What the runner reports for each completed gait cycle.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct CycleSummary {
+    /// Cycle number, from 0.
+    pub index: usize,
+    /// Peak medial contact force magnitude over the cycle [N].
+    pub peak_medial_force_n: f64,
+    /// Peak lateral contact force magnitude over the cycle [N].
+    pub peak_lateral_force_n: f64,
+    /// Peak contact pressure over the cycle [Pa].
+    pub peak_max_pressure_pa: f64,
+    /// RMS difference of the femur origin trajectory from the previous cycle's, sampled
+    /// at the same phases [m] (None for the first cycle). Small = steady state.
+    pub trajectory_change_m: Option<f64>,
+    /// RMS difference of the abduction and rotation angles from the previous cycle [rad].
+    pub rotation_change_rad: Option<f64>,
+    /// Wear, cross-shear and creep of the cycle.
+    #[serde(skip)]
+    pub damage: crate::wear::CycleDamage,
+}
+
+/// How often the runner calls back with a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleRates {
+    /// Pose/twist samples [Hz].
+    pub pose: f64,
+    /// Contact/pressure samples [Hz].
+    pub pressure: f64,
+}
+
+/// Kind of sample passed to the runner's callback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sample {
+    /// A pose/twist sample time.
+    Pose,
+    /// A pose and contact/pressure sample time.
+    PoseAndPressure,
+    /// A cycle just ended (the summary is the last of [`Runner::cycles`]).
+    CycleEnd,
+}
+
+/// Phases per cycle at which trajectories are compared between cycles.
+const TRAJECTORY_SAMPLES: usize = 200;
+
+/// Drives a [`Simulation`] over whole gait cycles: exact sample times, per-cycle peaks,
+/// wear and the cycle-to-cycle trajectory change.
+pub struct Runner {
+    /// Cycle duration [s].
+    pub cycle: f64,
+    /// Sample rates.
+    pub rates: SampleRates,
+    /// Completed cycles.
+    pub cycles: Vec<CycleSummary>,
+    current: CycleSummary,
+    traj: Vec<[f64; 5]>,
+    prev_traj: Option<Vec<[f64; 5]>>,
+}
+
+impl Runner {
+    /// A runner for cycles of `cycle` seconds.
+    pub fn new(cycle: f64, rates: SampleRates) -> Runner {
+        Runner {
+            cycle,
+            rates,
+            cycles: Vec::new(),
+            current: CycleSummary::default(),
+            traj: Vec::with_capacity(TRAJECTORY_SAMPLES),
+            prev_traj: None,
+        }
+    }
+
+    /// Run `n` cycles from the simulation's current time, calling `on_sample` at each
+    /// sample time (after evaluating the pipeline there, so `sim.data` is exact).
+    pub fn run(
+        &mut self,
+        sim: &mut Simulation,
+        input: &dyn Input,
+        n: usize,
+        on_sample: &mut dyn FnMut(&Simulation, Sample, &Runner) -> Result<()>,
+    ) -> Result<()> {
+        let t_start = sim.state.t;
+        let t_end = t_start + n as f64 * self.cycle;
+        let dt_pose = 1.0 / self.rates.pose;
+        let dt_press = 1.0 / self.rates.pressure;
+        let dt_traj = self.cycle / TRAJECTORY_SAMPLES as f64;
+        let (mut k_pose, mut k_press, mut k_traj) = (0u64, 0u64, 0u64);
+        let mut k_cycle = 1u64;
+        sim.evaluate(input)?;
+        on_sample(sim, Sample::PoseAndPressure, self)?;
+        loop {
+            let next_pose = t_start + (k_pose + 1) as f64 * dt_pose;
+            let next_press = t_start + (k_press + 1) as f64 * dt_press;
+            let next_traj = t_start + (k_traj + 1) as f64 * dt_traj;
+            let next_cycle = t_start + k_cycle as f64 * self.cycle;
+            let target = next_pose
+                .min(next_press)
+                .min(next_traj)
+                .min(next_cycle)
+                .min(t_end);
+            while sim.state.t < target - 1e-12 {
+                sim.step(input, target)?;
+                self.track_peaks(sim);
+            }
+            sim.state.t = target;
+            let eps = 1e-9;
+            if (target - next_traj).abs() < eps {
+                k_traj += 1;
+                let (x, q) = (sim.state.x(), sim.state.q());
+                self.traj.push([x.x, x.y, x.z, q.y, q.z]);
+            }
+            let pose_due = (target - next_pose).abs() < eps;
+            let press_due = (target - next_press).abs() < eps;
+            if pose_due {
+                k_pose += 1;
+            }
+            if press_due {
+                k_press += 1;
+            }
+            if pose_due || press_due {
+                sim.evaluate(input)?;
+                let kind = if press_due {
+                    Sample::PoseAndPressure
+                } else {
+                    Sample::Pose
+                };
+                on_sample(sim, kind, self)?;
+            }
+            if (target - next_cycle).abs() < eps {
+                k_cycle += 1;
+                self.end_cycle(sim);
+                on_sample(sim, Sample::CycleEnd, self)?;
+            }
+            if target >= t_end - eps {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    fn track_peaks(&mut self, sim: &Simulation) {
+        let c = &sim.data.condyles;
+        let cur = &mut self.current;
+        cur.peak_medial_force_n = cur.peak_medial_force_n.max(c[0].force.norm());
+        cur.peak_lateral_force_n = cur.peak_lateral_force_n.max(c[1].force.norm());
+        cur.peak_max_pressure_pa = cur
+            .peak_max_pressure_pa
+            .max(c[0].max_pressure)
+            .max(c[1].max_pressure);
+    }
+
+    fn end_cycle(&mut self, sim: &mut Simulation) {
+        let mut s = std::mem::take(&mut self.current);
+        s.index = self.cycles.len();
+        s.damage =
+            crate::wear::cycle_damage(&sim.state.wear, &sim.wear_nodes, &sim.model.params.wear);
+        for a in sim.state.wear.iter_mut() {
+            *a = NodeAccumulator::default();
+        }
+        let traj = std::mem::take(&mut self.traj);
+        if let Some(prev) = &self.prev_traj {
+            let n = prev.len().min(traj.len()).max(1);
+            let (mut dx, mut dr) = (0.0, 0.0);
+            for (a, b) in prev.iter().zip(&traj) {
+                dx += (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2);
+                dr += (a[3] - b[3]).powi(2) + (a[4] - b[4]).powi(2);
+            }
+            s.trajectory_change_m = Some((dx / n as f64).sqrt());
+            s.rotation_change_rad = Some((dr / n as f64).sqrt());
+        }
+        self.prev_traj = Some(traj);
+        self.cycles.push(s);
+    }
+}
