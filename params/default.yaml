@@ -62,6 +62,8 @@ knee_sim:
     gait:
       body_weight: 75.0           # kg, subject body weight of the built-in profile
       cycle_duration: 1.1         # s, one gait cycle of the built-in profile
+      cyclic: true                # gait files are one repeating cycle (wrap); false: hold end values, flagged
+      smoothing_cutoff: 12.0      # Hz, half-gain cut-off of the smoothing of flexion samples from files (0 = off)
     wear:
       enabled: true               # accumulate wear during the run
       archard_factor: 2.2e-16     # m³/(N·m), Archard wear factor of method i

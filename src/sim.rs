@@ -767,3 +767,17 @@ impl Runner {
         self.cycles.push(s);
     }
 }
+
+impl Input for crate::gait::Gait {
+    fn flexion(&self, t: f64) -> (f64, f64, f64) {
+        let s = self.at(t);
+        (s.flexion, s.flexion_rate, s.flexion_accel)
+    }
+    fn load(&self, t: f64) -> Wrench {
+        let s = self.at(t);
+        Wrench {
+            force: s.force,
+            moment: s.moment,
+        }
+    }
+}
