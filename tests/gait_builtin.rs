@@ -79,8 +79,8 @@ fn flexion_extrema() {
 
 #[test]
 fn medial_share_from_load_and_moment() {
-    // Static balance of two condyle forces d apart in Z (+Z medial, right knee):
-    // f_med + f_lat = F, (f_med − f_lat)·d/2 = mx ⇒ s = f_med/F = ½ + mx/(F·d).
+    // Static balance of two condyle forces d apart in Z (right knee: medial at −Z):
+    // f_med + f_lat = F, −(f_med − f_lat)·d/2 = mx ⇒ s = f_med/F = ½ − mx/(F·d).
     let p = GaitParams::default();
     let g = gait(&p);
     let bw = p.body_weight * GRAVITY;
@@ -89,7 +89,7 @@ fn medial_share_from_load_and_moment() {
         let s = g.at(i as f64 * 1e-3);
         let f = -s.force.y;
         if f > bw {
-            let share = 0.5 + s.moment.x / (f * CONDYLE_SPACING);
+            let share = 0.5 - s.moment.x / (f * CONDYLE_SPACING);
             assert!(
                 (0.6..=0.7).contains(&share),
                 "medial share {share} at t {}",
@@ -99,11 +99,11 @@ fn medial_share_from_load_and_moment() {
         }
     }
     assert!(seen > 400, "stance samples above 1 BW: {seen}");
-    // Positive mx (varus) at the second peak, ~(0.68 − 0.5)·2.8 BW·42 mm.
+    // Negative mx (varus for a right knee) at the second peak, ~−(0.68 − 0.5)·2.8 BW·42 mm.
     let s = g.at(0.5 * T);
-    let expect = 0.18 * 2.8 * bw * 0.042;
+    let expect = -0.18 * 2.8 * bw * 0.042;
     assert!(
-        (s.moment.x - expect).abs() < 0.03 * expect,
+        (s.moment.x - expect).abs() < 0.03 * expect.abs(),
         "{} vs {expect}",
         s.moment.x
     );

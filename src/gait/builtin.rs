@@ -17,11 +17,12 @@
 //!   2nd ed. 2010): ~5° at heel strike, ~18° loading-response peak at ~15 %, ~5° near
 //!   40 %, ~60° swing peak at ~72 %, back to ~5° at 100 %.
 //! - **Medial share** of the axial load 60–68 % in stance, 50 % in swing, produced by a
-//!   varus (adduction) moment. With the condyles `d` = 42 mm apart in Z (right knee, +Z
-//!   medial) and the femur origin midway, static balance of the condyle forces
-//!   `f_med + f_lat = F`, `(f_med − f_lat)·d/2 = mx` gives
-//!   `mx = (s − ½)·F·d` for a medial share `s` (positive `mx`, about +X, loads the +Z
-//!   condyle). For a left knee (+Z lateral) the same `mx` loads the lateral side.
+//!   varus (adduction) moment. The global frame is right-handed with X anterior and
+//!   Y superior, so for this right knee +Z is lateral and the medial condyle sits at
+//!   −Z. With the condyles `d` = 42 mm apart and the femur origin midway, static balance
+//!   of the upward condyle forces `f_med + f_lat = F`, `mx = −(f_med − f_lat)·d/2`
+//!   gives `mx = −(s − ½)·F·d` for a medial share `s` (negative `mx` loads the −Z,
+//!   medial condyle). A left knee uses the mirror image of this profile.
 //! - **AP force** `fx` within ±0.06 BW (tens of N: posterior in early stance,
 //!   anterior in late stance) and **IE moment** `my` within ±0.4 %BW·m (a few N·m);
 //!   `fz` and `mz` are zero (the flexion moment is carried by the prescribed-flexion
@@ -205,7 +206,7 @@ impl LevelWalking {
             pchip_periodic(&AP_FORCE_BW, phase) * bw,
             -axial,
             0.0,
-            (share - 0.5) * axial * self.condyle_spacing,
+            -(share - 0.5) * axial * self.condyle_spacing,
             pchip_periodic(&IE_MOMENT_BWM, phase) * bw,
             0.0,
         ]
