@@ -23,6 +23,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod kinematics;
 pub mod ligament;
+pub mod msgs;
 pub mod params;
 pub mod record;
 
