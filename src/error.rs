@@ -40,6 +40,11 @@ pub enum Error {
     #[error("recording {path}: {message}")]
     Record { path: String, message: String },
 
+    /// An input recording is not MCAP, is truncated or damaged; `message` says where and
+    /// what to do (e.g. `knee_sim info --recover`).
+    #[error("{path}: {message}")]
+    BadRecording { path: String, message: String },
+
     /// The simulation left its physical domain (NaN state, penetration deeper than the
     /// insert, the minimum step hit continuously). `message` says what the state was.
     #[error("simulation diverged at t = {t:.6} s: {message}")]
@@ -81,6 +86,7 @@ impl Error {
                 | Error::Override { .. }
                 | Error::Geometry { .. }
                 | Error::Gait { .. }
+                | Error::BadRecording { .. }
         )
     }
 }

@@ -32,6 +32,7 @@ use crate::gait::GaitParams;
 use crate::geometry::GeometryParams;
 use crate::integrator::IntegratorParams;
 use crate::ligament::LigamentParams;
+use crate::record::RecordParams;
 
 /// A section of the parameter tree: deserialisable, with a default, and able to check
 /// its own ranges. `prefix` is the section's dotted name (`"friction"`), used to name
@@ -82,6 +83,8 @@ pub struct Params {
     pub integrator: IntegratorParams,
     /// Built-in gait profile and gait input handling.
     pub gait: GaitParams,
+    /// MCAP recording (chunking, compression, queue).
+    pub record: RecordParams,
 }
 
 impl Default for Params {
@@ -100,6 +103,7 @@ impl Default for Params {
             ligaments: LigamentParams::default(),
             integrator: IntegratorParams::default(),
             gait: GaitParams::default(),
+            record: RecordParams::default(),
         }
     }
 }
@@ -118,6 +122,7 @@ impl Params {
         self.ligaments.validate("ligaments")?;
         self.integrator.validate("integrator")?;
         self.gait.validate("gait")?;
+        self.record.validate("record")?;
         Ok(())
     }
 

@@ -1,0 +1,313 @@
+//! Recovery of damaged recordings: every complete, intact chunk (and every message
+//! outside chunks) of the input is rewritten into a new, valid MCAP file with summary and
+//! index; what could not be kept is reported.
+//!
+//! Damage handled: a truncated tail (a killed recorder: the last chunk is incomplete,
+//! the summary and footer are missing), a chunk whose bytes are corrupted (bad CRC or
+//! compressed stream: skipped, its message count taken from the message indexes that
+//! follow it), and corrupted record framing (the reader resynchronises on the next
+//! chunk that decodes). Schemas and channels are taken from every intact chunk and from
+//! the summary, so a message survives if its channel is defined anywhere in the file.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::Arc;
+
+use mcap::records::{op, MessageHeader, Record};
+use serde::Serialize;
+
+use super::reader::{open_scanner, ChannelInfo, Definitions};
+use super::scan::{self, ScanError, Scanner};
+use crate::error::{Error, Result};
+
+/// A part of the input that was not kept.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Dropped {
+    /// Byte offset in the input.
+    pub offset: u64,
+    /// Bytes skipped.
+    pub bytes: u64,
+    /// What was wrong.
+    pub reason: String,
+    /// Messages lost there, when the file says (message indexes of a corrupted chunk).
+    pub messages: Option<u64>,
+}
+
+/// What [`recover`] did.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct RecoverReport {
+    pub input_bytes: u64,
+    pub output_bytes: u64,
+    /// Intact chunks rewritten.
+    pub chunks_kept: u64,
+    /// Messages written to the output.
+    pub messages_kept: u64,
+    /// Messages whose channel definition was lost with a damaged part.
+    pub messages_without_channel: u64,
+    /// Damaged or incomplete parts skipped.
+    pub dropped: Vec<Dropped>,
+    /// The input ended cleanly (footer and end magic present).
+    pub input_complete: bool,
+}
+
+impl RecoverReport {
+    /// One line per fact, for the command line.
+    pub fn lines(&self) -> Vec<String> {
+        let mut v = vec![format!(
+            "kept {} messages from {} intact chunks ({} → {} bytes)",
+            self.messages_kept, self.chunks_kept, self.input_bytes, self.output_bytes
+        )];
+        for d in &self.dropped {
+            v.push(format!(
+                "dropped {} bytes at byte {}: {}{}",
+                d.bytes,
+                d.offset,
+                d.reason,
+                d.messages
+                    .map_or(String::new(), |n| format!(" ({n} messages lost)"))
+            ));
+        }
+        if self.messages_without_channel > 0 {
+            v.push(format!(
+                "dropped {} messages whose channel definition was lost",
+                self.messages_without_channel
+            ));
+        }
+        if !self.input_complete {
+            v.push("the input was never closed (no footer); summary and index rebuilt".into());
+        } else if self.dropped.is_empty() {
+            v.push("nothing was damaged".into());
+        }
+        v
+    }
+}
+
+struct Out {
+    w: mcap::Writer<BufWriter<File>>,
+    schema_ids: HashMap<u16, u16>,
+    channel_ids: HashMap<u16, u16>,
+}
+
+impl Out {
+    fn channel(&mut self, ch: &ChannelInfo) -> mcap::McapResult<u16> {
+        if let Some(&id) = self.channel_ids.get(&ch.id) {
+            return Ok(id);
+        }
+        let schema_id = match &ch.schema {
+            None => 0,
+            Some(s) => match self.schema_ids.get(&s.id) {
+                Some(&id) => id,
+                None => {
+                    let id = self.w.add_schema(&s.name, &s.encoding, &s.data)?;
+                    self.schema_ids.insert(s.id, id);
+                    id
+                }
+            },
+        };
+        let id = self
+            .w
+            .add_channel(schema_id, &ch.topic, &ch.message_encoding, &ch.metadata)?;
+        self.channel_ids.insert(ch.id, id);
+        Ok(id)
+    }
+}
+
+/// Messages of intact parts, in file order, with their channel ids.
+type Pending = Vec<(MessageHeader, Vec<u8>)>;
+
+/// Rewrite the readable part of `input` into a valid MCAP file `output`.
+pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<RecoverReport> {
+    let input = input.as_ref();
+    let output = output.as_ref();
+    if input == output {
+        return Err(Error::Record {
+            path: output.display().to_string(),
+            message: "--out must differ from the damaged input".into(),
+        });
+    }
+    let mut s = open_scanner(input)?;
+    let mut report = RecoverReport {
+        input_bytes: s.len(),
+        ..RecoverReport::default()
+    };
+    let werr = |e: mcap::McapError| Error::Record {
+        path: output.display().to_string(),
+        message: e.to_string(),
+    };
+    let mut profile = String::from("ros2");
+    let mut defs = Definitions::default();
+    // Messages wait here until their channel is known (it may be defined later, in the
+    // summary); everything is written at the end, in file order.
+    let mut messages: Pending = Vec::new();
+    let mut last_dropped_chunk: Option<usize> = None;
+
+    loop {
+        let rec = match s.next_record() {
+            Ok(Some(r)) => r,
+            Ok(None) => break,
+            Err(ScanError::Io(e)) => return Err(Error::io(input, e)),
+            Err(ScanError::Truncated { offset }) => {
+                // Either the file really ends here, or a length field is corrupt and an
+                // intact chunk follows.
+                if resync(&mut s, offset, "truncated or corrupt record", &mut report)? {
+                    continue;
+                }
+                break;
+            }
+            Err(ScanError::BadRecord { offset, opcode }) => {
+                let why = format!("not a record (opcode 0x{opcode:02x})");
+                if resync(&mut s, offset, &why, &mut report)? {
+                    continue;
+                }
+                break;
+            }
+        };
+        match rec.opcode {
+            op::HEADER => {
+                if let Ok(Record::Header(h)) = mcap::parse_record(rec.opcode, &rec.body) {
+                    profile = h.profile;
+                }
+                last_dropped_chunk = None;
+            }
+            op::CHUNK => match scan::decode_chunk(&rec.body) {
+                Ok((_, records)) => {
+                    report.chunks_kept += 1;
+                    for r in records {
+                        take(r, &mut defs, &mut messages);
+                    }
+                    last_dropped_chunk = None;
+                }
+                Err(why) => {
+                    report.dropped.push(Dropped {
+                        offset: rec.offset,
+                        bytes: 9 + rec.body.len() as u64,
+                        reason: format!("corrupt chunk ({why})"),
+                        messages: None,
+                    });
+                    last_dropped_chunk = Some(report.dropped.len() - 1);
+                }
+            },
+            op::MESSAGE_INDEX => {
+                // The indexes after a dropped chunk count what it held.
+                if let Some(i) = last_dropped_chunk {
+                    if let Ok(Record::MessageIndex(mi)) = mcap::parse_record(rec.opcode, &rec.body)
+                    {
+                        *report.dropped[i].messages.get_or_insert(0) += mi.records.len() as u64;
+                    }
+                }
+            }
+            op::SCHEMA | op::CHANNEL | op::MESSAGE => {
+                if let Ok(r) = mcap::parse_record(rec.opcode, &rec.body) {
+                    take(r.into_owned(), &mut defs, &mut messages);
+                }
+                last_dropped_chunk = None;
+            }
+            _ => last_dropped_chunk = None,
+        }
+    }
+    report.input_complete = s.footer_seen();
+    if !report.input_complete {
+        let at = s.position();
+        let tail = s.len() - at;
+        if tail > 0 && !report.dropped.iter().any(|d| d.offset + d.bytes >= s.len()) {
+            report.dropped.push(Dropped {
+                offset: at,
+                bytes: tail,
+                reason: "incomplete record at the end (truncated file)".into(),
+                messages: None,
+            });
+        }
+    }
+
+    let file = File::create(output).map_err(|e| Error::io(output, e))?;
+    let w = mcap::WriteOptions::new()
+        .profile(profile)
+        .library(format!(
+            "knee_sim {} (recovered)",
+            env!("CARGO_PKG_VERSION")
+        ))
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .create(BufWriter::with_capacity(1 << 20, file))
+        .map_err(werr)?;
+    let mut out = Out {
+        w,
+        schema_ids: HashMap::new(),
+        channel_ids: HashMap::new(),
+    };
+    // Channels in id order first, so that the output lists them as the input did.
+    let mut chans: BTreeMap<u16, Arc<ChannelInfo>> = BTreeMap::new();
+    for (id, c) in &defs.channels {
+        chans.insert(*id, c.clone());
+    }
+    for c in chans.values() {
+        out.channel(c).map_err(werr)?;
+    }
+    for (mut header, data) in messages {
+        let Some(&id) = out.channel_ids.get(&header.channel_id) else {
+            report.messages_without_channel += 1;
+            continue;
+        };
+        header.channel_id = id;
+        out.w.write_to_known_channel(&header, &data).map_err(werr)?;
+        report.messages_kept += 1;
+    }
+    out.w.finish().map_err(werr)?;
+    let mut f = out.w.into_inner();
+    f.flush().map_err(|e| Error::io(output, e))?;
+    drop(f);
+    report.output_bytes = std::fs::metadata(output)
+        .map_err(|e| Error::io(output, e))?
+        .len();
+    Ok(report)
+}
+
+fn take(r: Record<'static>, defs: &mut Definitions, messages: &mut Pending) {
+    match r {
+        Record::Message { header, data } => messages.push((header, data.into_owned())),
+        r => defs.add(&r),
+    }
+}
+
+/// After damage at `offset`, find the next chunk that decodes, record the skipped span
+/// and continue there. False when nothing intact follows (the rest is dropped).
+fn resync(s: &mut Scanner, offset: u64, why: &str, report: &mut RecoverReport) -> Result<bool> {
+    let mut from = offset + 1;
+    loop {
+        let found = s.find_chunk_from(from).map_err(|e| Error::Record {
+            path: String::new(),
+            message: e.to_string(),
+        })?;
+        let Some(at) = found else {
+            report.dropped.push(Dropped {
+                offset,
+                bytes: s.len() - offset,
+                reason: format!("{why}; nothing intact after it"),
+                messages: None,
+            });
+            s.seek(s.len()).map_err(|e| Error::Record {
+                path: String::new(),
+                message: e.to_string(),
+            })?;
+            return Ok(false);
+        };
+        // Confirm: the candidate must read as a record and decode as a chunk.
+        let ok = matches!(s.next_record(), Ok(Some(ref r)) if scan::decode_chunk(&r.body).is_ok());
+        s.seek(at).map_err(|e| Error::Record {
+            path: String::new(),
+            message: e.to_string(),
+        })?;
+        if ok {
+            report.dropped.push(Dropped {
+                offset,
+                bytes: at - offset,
+                reason: why.to_string(),
+                messages: None,
+            });
+            return Ok(true);
+        }
+        from = at + 1;
+    }
+}

@@ -1,0 +1,233 @@
+//! Record-level reading of MCAP files: the framing (`opcode u8, length u64, body`) of the
+//! top-level records, with byte offsets, chunk decoding, and resynchronisation after
+//! damage. Used by the [`Reader`](super::Reader), `info` and recovery, so that all
+//! three agree on what is damaged and where.
+
+use std::fs::File;
+use std::io::{self, BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+
+use mcap::records::{op, ChunkHeader, Record};
+
+/// The 8 bytes that open and close every MCAP file.
+pub const MAGIC: [u8; 8] = *b"\x89MCAP0\r\n";
+
+/// One top-level record.
+#[derive(Debug)]
+pub struct RawRecord {
+    /// Byte offset of the opcode in the file.
+    pub offset: u64,
+    pub opcode: u8,
+    pub body: Vec<u8>,
+}
+
+/// Why the record stream stopped.
+#[derive(Debug)]
+pub enum ScanError {
+    /// The file ends inside the record that starts at `offset` (or before the end magic).
+    Truncated { offset: u64 },
+    /// The bytes at `offset` are not a record: a reserved opcode, or a footer without the
+    /// end magic.
+    BadRecord { offset: u64, opcode: u8 },
+    /// Reading failed.
+    Io(io::Error),
+}
+
+impl From<io::Error> for ScanError {
+    fn from(e: io::Error) -> Self {
+        ScanError::Io(e)
+    }
+}
+
+/// What the first bytes of a file that is not MCAP look like (for error messages).
+pub fn describe_start(bytes: &[u8]) -> String {
+    if bytes.is_empty() {
+        return "it is empty".into();
+    }
+    let printable = bytes
+        .iter()
+        .take(8)
+        .all(|b| b.is_ascii_graphic() || *b == b' ' || *b == b'\n' || *b == b'\r');
+    if printable {
+        let s: String = String::from_utf8_lossy(&bytes[..bytes.len().min(8)])
+            .chars()
+            .map(|c| if c.is_control() { ' ' } else { c })
+            .collect();
+        format!("it starts with the text {:?}", s.trim_end())
+    } else {
+        let hex: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02x}")).collect();
+        format!("it starts with bytes {}", hex.join(" "))
+    }
+}
+
+/// Opcodes the MCAP specification defines, plus the private range.
+fn opcode_is_valid(opcode: u8) -> bool {
+    (op::HEADER..=op::DATA_END).contains(&opcode) || opcode >= 0x80
+}
+
+/// Sequential reader of top-level records.
+pub struct Scanner {
+    file: BufReader<File>,
+    pos: u64,
+    len: u64,
+    footer_seen: bool,
+}
+
+/// Opening failed: I/O, or the file is not MCAP (with a description of its start).
+#[derive(Debug)]
+pub enum OpenError {
+    Io(io::Error),
+    NotMcap(String),
+}
+
+impl Scanner {
+    /// Open a file and check the leading magic.
+    pub fn open(path: &Path) -> Result<Scanner, OpenError> {
+        let file = File::open(path).map_err(OpenError::Io)?;
+        let len = file.metadata().map_err(OpenError::Io)?.len();
+        let mut file = BufReader::with_capacity(1 << 16, file);
+        let mut head = vec![0u8; len.min(8) as usize];
+        file.read_exact(&mut head).map_err(OpenError::Io)?;
+        if head != MAGIC {
+            return Err(OpenError::NotMcap(describe_start(&head)));
+        }
+        Ok(Scanner {
+            file,
+            pos: 8,
+            len,
+            footer_seen: false,
+        })
+    }
+
+    /// File size [bytes].
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    /// Offset of the next record.
+    pub fn position(&self) -> u64 {
+        self.pos
+    }
+
+    /// True once the footer and the end magic have been read.
+    pub fn footer_seen(&self) -> bool {
+        self.footer_seen
+    }
+
+    /// Continue reading at `pos`.
+    pub fn seek(&mut self, pos: u64) -> io::Result<()> {
+        self.file.seek(SeekFrom::Start(pos))?;
+        self.pos = pos;
+        Ok(())
+    }
+
+    /// The next top-level record, `None` at the end of the file (check
+    /// [`Scanner::footer_seen`] to know whether the end was clean) or after the footer.
+    pub fn next_record(&mut self) -> Result<Option<RawRecord>, ScanError> {
+        if self.footer_seen || self.pos == self.len {
+            return Ok(None);
+        }
+        let offset = self.pos;
+        if self.len - offset < 9 {
+            return Err(ScanError::Truncated { offset });
+        }
+        let mut head = [0u8; 9];
+        self.file.read_exact(&mut head)?;
+        let opcode = head[0];
+        let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+        if !opcode_is_valid(opcode) {
+            self.file.seek(SeekFrom::Start(offset))?;
+            return Err(ScanError::BadRecord { offset, opcode });
+        }
+        if len > self.len - offset - 9 {
+            self.file.seek(SeekFrom::Start(offset))?;
+            return Err(ScanError::Truncated { offset });
+        }
+        let mut body = vec![0u8; len as usize];
+        self.file.read_exact(&mut body)?;
+        self.pos = offset + 9 + len;
+        if opcode == op::FOOTER {
+            if self.len - self.pos < 8 {
+                return Err(ScanError::Truncated { offset });
+            }
+            let mut magic = [0u8; 8];
+            self.file.read_exact(&mut magic)?;
+            if magic != MAGIC {
+                return Err(ScanError::BadRecord { offset, opcode });
+            }
+            self.pos += 8;
+            self.footer_seen = true;
+        }
+        Ok(Some(RawRecord {
+            offset,
+            opcode,
+            body,
+        }))
+    }
+
+    /// The offset of the next plausible chunk record at or after `from`: opcode 0x06, a
+    /// length inside the file, and a chunk header whose fields add up to that length
+    /// (compression name of at most 32 bytes). The caller confirms by decoding it.
+    pub fn find_chunk_from(&mut self, from: u64) -> io::Result<Option<u64>> {
+        const WINDOW: usize = 1 << 20;
+        const OVERLAP: usize = 128; // > 9 + 32 + 4 + 32 + 8 header bytes examined
+        let mut base = from;
+        let mut buf = vec![0u8; WINDOW];
+        while base < self.len {
+            self.file.seek(SeekFrom::Start(base))?;
+            let want = ((self.len - base) as usize).min(WINDOW);
+            self.file.read_exact(&mut buf[..want])?;
+            let at_eof = base + want as u64 == self.len;
+            let limit = if at_eof { want } else { want - OVERLAP };
+            for i in 0..limit {
+                if buf[i] != op::CHUNK {
+                    continue;
+                }
+                let h = &buf[i..want];
+                if h.len() < 9 + 36 {
+                    continue;
+                }
+                let len = u64::from_le_bytes(h[1..9].try_into().expect("8 bytes"));
+                let offset = base + i as u64;
+                if len < 40 || len > self.len - offset - 9 {
+                    continue;
+                }
+                let b = &h[9..];
+                let clen = u32::from_le_bytes(b[28..32].try_into().expect("4 bytes")) as usize;
+                if clen > 32 || b.len() < 32 + clen + 8 {
+                    continue;
+                }
+                let name = &b[32..32 + clen];
+                if !name.iter().all(|c| c.is_ascii_alphanumeric()) {
+                    continue;
+                }
+                let records_len =
+                    u64::from_le_bytes(b[32 + clen..40 + clen].try_into().expect("8 bytes"));
+                if Some(len) == records_len.checked_add(40 + clen as u64) {
+                    self.seek(offset)?;
+                    return Ok(Some(offset));
+                }
+            }
+            if at_eof {
+                break;
+            }
+            base += limit as u64;
+        }
+        Ok(None)
+    }
+}
+
+/// A chunk record decoded: its header and the records inside, all checked (the CRC of the
+/// uncompressed records when the writer stored one).
+pub fn decode_chunk(body: &[u8]) -> Result<(ChunkHeader, Vec<Record<'static>>), String> {
+    let (header, data) = match mcap::parse_record(op::CHUNK, body).map_err(|e| e.to_string())? {
+        Record::Chunk { header, data } => (header, data),
+        _ => return Err("not a chunk".into()),
+    };
+    let reader = mcap::read::ChunkReader::new(header.clone(), &data).map_err(|e| e.to_string())?;
+    let mut records = Vec::new();
+    for r in reader {
+        records.push(r.map_err(|e| e.to_string())?.into_owned());
+    }
+    Ok((header, records))
+}
