@@ -323,13 +323,14 @@ impl BagInfo {
         label(&mut s, "Compression");
         let _ = writeln!(
             s,
-            "{} ({} chunks)",
+            "{} ({} chunk{})",
             if self.compression.is_empty() {
                 "none".to_string()
             } else {
                 self.compression.join(", ")
             },
-            self.chunk_count
+            self.chunk_count,
+            if self.chunk_count == 1 { "" } else { "s" }
         );
         label(&mut s, "Topic information");
         if self.topics.is_empty() {

@@ -96,8 +96,10 @@ pub(crate) fn recover_hint(path: &Path) -> String {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "recovered".into());
     format!(
-        "`knee_sim info --recover {} --out {stem}.recovered.mcap`",
-        path.display()
+        "`knee_sim info --recover {} --out {}`",
+        path.display(),
+        path.with_file_name(format!("{stem}.recovered.mcap"))
+            .display()
     )
 }
 

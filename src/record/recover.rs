@@ -42,6 +42,9 @@ pub struct RecoverReport {
     pub output_bytes: u64,
     /// Intact chunks rewritten.
     pub chunks_kept: u64,
+    /// Of these, chunks whose record header was damaged, read where the summary's chunk
+    /// index places them.
+    pub chunks_from_index: u64,
     /// Messages written to the output.
     pub messages_kept: u64,
     /// Messages whose channel definition was lost with a damaged part.
@@ -59,6 +62,12 @@ impl RecoverReport {
             "kept {} messages from {} intact chunks ({} → {} bytes)",
             self.messages_kept, self.chunks_kept, self.input_bytes, self.output_bytes
         )];
+        if self.chunks_from_index > 0 {
+            v.push(format!(
+                "read {} chunks with a damaged record header from the summary's chunk index",
+                self.chunks_from_index
+            ));
+        }
         for d in &self.dropped {
             v.push(format!(
                 "dropped {} bytes at byte {}: {}{}",
@@ -142,23 +151,57 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     // summary); everything is written at the end, in file order.
     let mut messages: Pending = Vec::new();
     let mut last_dropped_chunk: Option<usize> = None;
+    // Where the summary says chunks are: a chunk whose record header is damaged can
+    // still be read from there.
+    let index: HashMap<u64, u64> = s
+        .summary_chunk_indexes()
+        .into_iter()
+        .map(|c| (c.chunk_start_offset, c.chunk_length))
+        .collect();
 
     loop {
-        let rec = match s.next_record() {
-            Ok(Some(r)) => r,
+        let err = match s.next_record() {
+            Ok(Some(r)) => Ok(r),
             Ok(None) => break,
             Err(ScanError::Io(e)) => return Err(Error::io(input, e)),
-            Err(ScanError::Truncated { offset }) => {
-                // Either the file really ends here, or a length field is corrupt and an
-                // intact chunk follows.
-                if resync(&mut s, offset, "truncated or corrupt record", &mut report)? {
-                    continue;
+            Err(e) => Err(e),
+        };
+        let rec = match err {
+            Ok(r) => r,
+            Err(e) => {
+                let (offset, why) = match e {
+                    // Either the file really ends here, or a length field is corrupt and
+                    // an intact chunk follows.
+                    ScanError::Truncated { offset } => (
+                        offset,
+                        (
+                            "corrupt record length".to_string(),
+                            "incomplete record at the end (truncated file)".to_string(),
+                        ),
+                    ),
+                    ScanError::BadRecord { offset, opcode } => {
+                        let why = format!("not a record (opcode 0x{opcode:02x})");
+                        (
+                            offset,
+                            (why.clone(), format!("{why}; nothing intact follows")),
+                        )
+                    }
+                    ScanError::Io(e) => return Err(Error::io(input, e)),
+                };
+                // A chunk the summary knows: its body may be intact behind the damage.
+                if let Some(&length) = index.get(&offset) {
+                    if let Some(records) = indexed_chunk(&mut s, offset, length) {
+                        report.chunks_kept += 1;
+                        report.chunks_from_index += 1;
+                        for r in records {
+                            take(r, &mut defs, &mut messages);
+                        }
+                        s.seek(offset + length).map_err(|e| Error::io(input, e))?;
+                        last_dropped_chunk = None;
+                        continue;
+                    }
                 }
-                break;
-            }
-            Err(ScanError::BadRecord { offset, opcode }) => {
-                let why = format!("not a record (opcode 0x{opcode:02x})");
-                if resync(&mut s, offset, &why, &mut report)? {
+                if resync(&mut s, offset, why, &mut report)? {
                     continue;
                 }
                 break;
@@ -264,6 +307,13 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     Ok(report)
 }
 
+/// The records of the chunk the summary places at `offset` with `length` bytes, read
+/// past its (damaged) record header; `None` if its body does not decode either.
+fn indexed_chunk(s: &mut Scanner, offset: u64, length: u64) -> Option<Vec<Record<'static>>> {
+    let body = s.read_at(offset + 9, length.checked_sub(9)?).ok()?;
+    scan::decode_chunk(&body).ok().map(|(_, records)| records)
+}
+
 fn take(r: Record<'static>, defs: &mut Definitions, messages: &mut Pending) {
     match r {
         Record::Message { header, data } => messages.push((header, data.into_owned())),
@@ -272,8 +322,14 @@ fn take(r: Record<'static>, defs: &mut Definitions, messages: &mut Pending) {
 }
 
 /// After damage at `offset`, find the next chunk that decodes, record the skipped span
-/// and continue there. False when nothing intact follows (the rest is dropped).
-fn resync(s: &mut Scanner, offset: u64, why: &str, report: &mut RecoverReport) -> Result<bool> {
+/// (reason `why.0`) and continue there. False when nothing intact follows: the rest is
+/// dropped (reason `why.1`).
+fn resync(
+    s: &mut Scanner,
+    offset: u64,
+    why: (String, String),
+    report: &mut RecoverReport,
+) -> Result<bool> {
     let mut from = offset + 1;
     loop {
         let found = s.find_chunk_from(from).map_err(|e| Error::Record {
@@ -284,7 +340,7 @@ fn resync(s: &mut Scanner, offset: u64, why: &str, report: &mut RecoverReport) -
             report.dropped.push(Dropped {
                 offset,
                 bytes: s.len() - offset,
-                reason: format!("{why}; nothing intact after it"),
+                reason: why.1,
                 messages: None,
             });
             s.seek(s.len()).map_err(|e| Error::Record {
@@ -303,7 +359,7 @@ fn resync(s: &mut Scanner, offset: u64, why: &str, report: &mut RecoverReport) -
             report.dropped.push(Dropped {
                 offset,
                 bytes: at - offset,
-                reason: why.to_string(),
+                reason: why.0,
                 messages: None,
             });
             return Ok(true);

@@ -231,3 +231,58 @@ pub fn decode_chunk(body: &[u8]) -> Result<(ChunkHeader, Vec<Record<'static>>), 
     }
     Ok((header, records))
 }
+
+impl Scanner {
+    /// `len` bytes at `offset` (restoring nothing: seek afterwards).
+    pub fn read_at(&mut self, offset: u64, len: u64) -> io::Result<Vec<u8>> {
+        if offset.checked_add(len).is_none_or(|end| end > self.len) {
+            return Err(io::Error::new(io::ErrorKind::UnexpectedEof, "past the end"));
+        }
+        self.file.seek(SeekFrom::Start(offset))?;
+        let mut buf = vec![0u8; len as usize];
+        self.file.read_exact(&mut buf)?;
+        self.file.seek(SeekFrom::Start(self.pos))?;
+        Ok(buf)
+    }
+
+    /// The chunk indexes of the file's summary section, when the file ends with an
+    /// intact footer pointing at one; empty otherwise. Lets recovery read a chunk whose
+    /// record header (opcode, length) is damaged but whose body is intact.
+    pub fn summary_chunk_indexes(&mut self) -> Vec<mcap::records::ChunkIndex> {
+        self.try_summary_chunk_indexes().unwrap_or_default()
+    }
+
+    fn try_summary_chunk_indexes(&mut self) -> Option<Vec<mcap::records::ChunkIndex>> {
+        // Footer record (1 + 8 + 20 bytes) then the end magic.
+        const FOOTER: u64 = 1 + 8 + 20;
+        let end = self.len.checked_sub(FOOTER + 8)?;
+        let tail = self.read_at(end, FOOTER + 8).ok()?;
+        if tail[FOOTER as usize..] != MAGIC || tail[0] != op::FOOTER {
+            return None;
+        }
+        let footer = match mcap::parse_record(op::FOOTER, &tail[9..FOOTER as usize]).ok()? {
+            Record::Footer(f) => f,
+            _ => return None,
+        };
+        if footer.summary_start == 0 || footer.summary_start >= end {
+            return None;
+        }
+        let summary = self
+            .read_at(footer.summary_start, end - footer.summary_start)
+            .ok()?;
+        let mut out = Vec::new();
+        let mut at = 0usize;
+        while at + 9 <= summary.len() {
+            let opcode = summary[at];
+            let len = u64::from_le_bytes(summary[at + 1..at + 9].try_into().ok()?) as usize;
+            let body = summary.get(at + 9..at + 9 + len)?;
+            if opcode == op::CHUNK_INDEX {
+                if let Ok(Record::ChunkIndex(ci)) = mcap::parse_record(opcode, body) {
+                    out.push(ci);
+                }
+            }
+            at += 9 + len;
+        }
+        Some(out)
+    }
+}

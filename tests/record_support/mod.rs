@@ -20,7 +20,7 @@ use knee_sim::record::{Qos, RecordOptions, Recorder};
 
 /// A fresh, empty scratch folder under the target dir (no temp-file crate needed).
 pub fn scratch(name: &str) -> PathBuf {
-    let base = std::env::var_os("CARGO_TARGET_TMPDIR")
+    let base = option_env!("CARGO_TARGET_TMPDIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
     let dir = base.join(format!("{name}-{}", std::process::id()));
