@@ -33,6 +33,7 @@ use crate::geometry::GeometryParams;
 use crate::integrator::IntegratorParams;
 use crate::ligament::LigamentParams;
 use crate::wear::WearParams;
+use crate::record::RecordParams;
 
 /// A section of the parameter tree: deserialisable, with a default, and able to check
 /// its own ranges. `prefix` is the section's dotted name (`"friction"`), used to name
@@ -85,6 +86,8 @@ pub struct Params {
     pub gait: GaitParams,
     /// Wear and creep.
     pub wear: WearParams,
+    /// MCAP recording (chunking, compression, queue).
+    pub record: RecordParams,
 }
 
 impl Default for Params {
@@ -104,6 +107,7 @@ impl Default for Params {
             integrator: IntegratorParams::default(),
             gait: GaitParams::default(),
             wear: WearParams::default(),
+            record: RecordParams::default(),
         }
     }
 }
@@ -123,6 +127,7 @@ impl Params {
         self.integrator.validate("integrator")?;
         self.gait.validate("gait")?;
         self.wear.validate("wear")?;
+        self.record.validate("record")?;
         Ok(())
     }
 
