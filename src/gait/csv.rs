@@ -16,7 +16,7 @@
 use super::{default_names, gait_error, GaitSamples, Table, LOAD_COLUMNS};
 use crate::error::Result;
 
-fn split<'a>(line: &'a str, comma: bool) -> Vec<&'a str> {
+fn split(line: &str, comma: bool) -> Vec<&str> {
     if comma {
         line.split(',').map(|f| f.trim()).collect()
     } else {
