@@ -505,8 +505,9 @@ impl Rkf45 {
         Ok(Attempt::Error(e_max))
     }
 
-    /// One accepted adaptive step from `(t, y)`, never beyond `t_limit` (> t).
-    /// On success `t` and `y` hold the new time and state.
+    /// One accepted adaptive step from `(t, y)`, never beyond `t_limit`.
+    /// On success `t` and `y` hold the new time and state. With `t_limit ≤ t` nothing
+    /// happens (a report with `h = 0`, no evaluation).
     pub fn step<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -514,7 +515,14 @@ impl Rkf45 {
         y: &mut [f64],
         t_limit: f64,
     ) -> std::result::Result<StepReport, IntegratorError> {
-        assert!(t_limit > *t, "step needs t_limit > t");
+        if t_limit <= *t {
+            return Ok(StepReport {
+                h: 0.0,
+                error: 0.0,
+                rejected: 0,
+                min_step_hit: false,
+            });
+        }
         self.first_stage(sys, *t, y)?;
         let mut rejected = 0u32;
         loop {

@@ -342,3 +342,19 @@ fn from_samples_checks_lengths_and_values() {
         e => panic!("{e}"),
     }
 }
+
+/// `params/gait/level_walking.csv` is the built-in profile at the default parameters,
+/// written by `Gait::write_csv`; regenerate with `KNEE_SIM_BLESS=1 cargo test --test
+/// gait_io example_csv`.
+#[test]
+fn example_csv_is_the_builtin_profile() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("params/gait/level_walking.csv");
+    let g = Gait::builtin(&GaitParams::default()).unwrap();
+    if std::env::var_os("KNEE_SIM_BLESS").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        g.write_csv_file(&path).unwrap();
+    }
+    let back = Gait::read_csv(&path, &exact_cyclic()).unwrap();
+    assert_eq!(back.samples(), g.samples());
+}

@@ -164,7 +164,8 @@ pub struct GaitOptions {
     /// Wrap or hold outside the samples.
     pub extension: Extension,
     /// End condition of the flexion spline for [`Extension::Hold`] (cyclic gaits
-    /// always use [`EndCondition::Periodic`]). Default not-a-knot.
+    /// always use [`EndCondition::Periodic`]). Default not-a-knot. With smoothing, the
+    /// spline interpolates the smoothed values with this end condition.
     pub end_condition: EndCondition,
     /// Smoothing cut-off for the flexion samples [Hz]; `None` interpolates them
     /// exactly.
