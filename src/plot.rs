@@ -342,8 +342,14 @@ fn draw_panel_any<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     p: &LinePlot,
 ) -> std::result::Result<(), String> {
-    let xs = fit_range(&p.x, p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
-    let ys = fit_range(&p.y, p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)));
+    let xs = fit_range(
+        &p.x,
+        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)),
+    );
+    let ys = fit_range(
+        &p.y,
+        p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)),
+    );
     let r = match (p.x.scale, p.y.scale) {
         (Scale::Linear, Scale::Linear) => draw_panel(area, p, xs.0..xs.1, ys.0..ys.1),
         (Scale::Log, Scale::Linear) => draw_panel(area, p, (xs.0..xs.1).log_scale(), ys.0..ys.1),
@@ -453,12 +459,17 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.png");
         let a = LinePlot::new("log x", Axis::log("speed [mm/s]"), Axis::linear("μ [-]"))
-            .with_series(Series::new("σ = 1 MPa", vec![(0.1, 0.0), (1.0, 0.1), (100.0, 0.05)]))
+            .with_series(Series::new(
+                "σ = 1 MPa",
+                vec![(0.1, 0.0), (1.0, 0.1), (100.0, 0.05)],
+            ))
             .with_series(Series::new("", vec![(0.5, 0.02), (50.0, 0.04)]));
         let b = LinePlot::new("log-log", Axis::log("x"), Axis::log("y"))
             .with_series(Series::new("y = x²", vec![(1.0, 1.0), (10.0, 100.0)]))
             .with_legend(Legend::LowerRight);
-        Figure::new("test figure", vec![a, b]).write_png(&path).unwrap();
+        Figure::new("test figure", vec![a, b])
+            .write_png(&path)
+            .unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
         assert!(bytes.len() > 1000);

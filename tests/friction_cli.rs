@@ -13,7 +13,10 @@ fn knee_sim(args: &[&str]) -> Output {
 }
 
 fn tmp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("knee_sim_friction_cli_{}_{name}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "knee_sim_friction_cli_{}_{name}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -21,9 +24,20 @@ fn tmp_dir(name: &str) -> PathBuf {
 /// μ from `friction --model M --pressure 5e6 --speed 0.01 --json`.
 fn mu_json(model: &str) -> f64 {
     let out = knee_sim(&[
-        "friction", "--model", model, "--pressure", "5e6", "--speed", "0.01", "--json",
+        "friction",
+        "--model",
+        model,
+        "--pressure",
+        "5e6",
+        "--speed",
+        "0.01",
+        "--json",
     ]);
-    assert!(out.status.success(), "{model}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{model}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
     assert_eq!(v["model"], model);
     assert_eq!(v["pressure_pa"], 5e6);
@@ -37,7 +51,7 @@ fn table1_cases_match_the_formulas() {
     let (mu_c, mu_s, v0, xi, chi) = (0.065_f64, 0.1_f64, 0.005_f64, 10.0_f64, 0.1_f64 / 0.065);
     let sigma_mpa = 5.0_f64; // 5e6 Pa
     let u = 0.01_f64; // m/s, ≥ v0: model A's ramp is saturated, B is on its exponential branch
-    // Wang (σ ≥ 0.37 MPa) and Saikko (σ ≥ 1.1 MPa) branches.
+                      // Wang (σ ≥ 0.37 MPa) and Saikko (σ ≥ 1.1 MPa) branches.
     let wang = 0.18 * sigma_mpa.powf(-0.33);
     let saikko = 0.32 * (sigma_mpa / 1.1).powf(-0.68);
     // Bengisu–Akay for u ≥ v0.
@@ -69,8 +83,20 @@ fn plain_output_is_one_number() {
     let mu: f64 = text.trim().parse().expect("one number");
     assert!((mu - 0.0325).abs() < 1e-15);
     // -p overrides reach the law: μ_c = 0.1 → 0.05.
-    let out = knee_sim(&["friction", "--model", "A1", "--speed", "0.0025", "-p", "friction.mu_c:=0.1"]);
-    let mu: f64 = String::from_utf8(out.stdout).unwrap().trim().parse().unwrap();
+    let out = knee_sim(&[
+        "friction",
+        "--model",
+        "A1",
+        "--speed",
+        "0.0025",
+        "-p",
+        "friction.mu_c:=0.1",
+    ]);
+    let mu: f64 = String::from_utf8(out.stdout)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
     assert!((mu - 0.05).abs() < 1e-15);
 }
 
@@ -80,7 +106,11 @@ fn params_files_of_the_seven_cases_load() {
     for c in ["A1", "A2", "A3", "B1", "B2", "B3", "C1"] {
         let file = format!("{root}/params/friction/{c}.yaml");
         let out = knee_sim(&["friction", "--params-file", &file, "--json"]);
-        assert!(out.status.success(), "{c}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{c}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["model"], c);
         // Same value as --model with the defaults (the files hold the paper's defaults).
@@ -107,7 +137,11 @@ fn sweep_and_plot_write_files() {
         "--pressure-points",
         "5",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], "speed_mps,pressure_pa,mu");
@@ -131,7 +165,11 @@ fn plot_alone_writes_a_png() {
     let d = tmp_dir("plot");
     let png = d.join("c1.png");
     let out = knee_sim(&["friction", "--model", "C1", "--plot", png.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let bytes = std::fs::read(&png).unwrap();
     assert!(!bytes.is_empty());
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
@@ -157,7 +195,10 @@ fn bad_params_files_exit_2_naming_the_key() {
     .unwrap();
     let out = knee_sim(&["friction", "--params-file", misspelt.to_str().unwrap()]);
     assert_bad_input(&out, "friction.mu_k");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("friction.mu_c"), "suggests the right name");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("friction.mu_c"),
+        "suggests the right name"
+    );
 
     let negative = d.join("negative.yaml");
     std::fs::write(
@@ -176,7 +217,10 @@ fn bad_values_exit_2() {
     assert_bad_input(&knee_sim(&["friction", "--pressure", "NaN"]), "--pressure");
     assert_bad_input(&knee_sim(&["friction", "--speed", "nan"]), "--speed");
     assert_bad_input(&knee_sim(&["friction", "--model", "A9"]), "friction.model");
-    assert_bad_input(&knee_sim(&["friction", "-p", "friction.mu_c:=-0.1"]), "friction.mu_c");
+    assert_bad_input(
+        &knee_sim(&["friction", "-p", "friction.mu_c:=-0.1"]),
+        "friction.mu_c",
+    );
 }
 
 #[test]
@@ -185,5 +229,8 @@ fn help_has_examples_and_defaults() {
     assert!(out.status.success());
     let h = String::from_utf8(out.stdout).unwrap();
     assert!(h.contains("Examples:") && h.contains("knee_sim friction --model A2"));
-    assert!(h.contains("[default: 5e6]") && h.contains("[default: 0.01]"), "{h}");
+    assert!(
+        h.contains("[default: 5e6]") && h.contains("[default: 0.01]"),
+        "{h}"
+    );
 }

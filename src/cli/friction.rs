@@ -42,16 +42,31 @@ pub struct FrictionArgs {
     #[arg(long, value_name = "M")]
     pub model: Option<String>,
     /// Contact pressure σ [Pa] (5e6 = 5 MPa).
-    #[arg(long, value_name = "PA", default_value = "5e6", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "PA",
+        default_value = "5e6",
+        allow_negative_numbers = true
+    )]
     pub pressure: f64,
     /// Sliding speed |u_t| [m/s] (0.01 = 10 mm/s).
-    #[arg(long, value_name = "MPS", default_value = "0.01", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MPS",
+        default_value = "0.01",
+        allow_negative_numbers = true
+    )]
     pub speed: f64,
     /// C1 only: maximum pressure σ_max of the condyle [Pa]. Default: --pressure.
     #[arg(long, value_name = "PA", allow_negative_numbers = true)]
     pub max_pressure: Option<f64>,
     /// C1 only: sliding-to-rolling ratio SRR [-].
-    #[arg(long, value_name = "X", default_value = "1", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value = "1",
+        allow_negative_numbers = true
+    )]
     pub srr: f64,
     /// C1 only: entrainment speed v_m [m/s]. Default: --speed.
     #[arg(long, value_name = "MPS", allow_negative_numbers = true)]
@@ -71,19 +86,39 @@ pub struct FrictionArgs {
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
     /// Sweep: lowest speed [m/s].
-    #[arg(long, value_name = "MPS", default_value = "1e-4", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MPS",
+        default_value = "1e-4",
+        allow_negative_numbers = true
+    )]
     pub speed_min: f64,
     /// Sweep: highest speed [m/s].
-    #[arg(long, value_name = "MPS", default_value = "0.5", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MPS",
+        default_value = "0.5",
+        allow_negative_numbers = true
+    )]
     pub speed_max: f64,
     /// Sweep: number of speeds.
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub speed_points: usize,
     /// Sweep: lowest pressure [Pa].
-    #[arg(long, value_name = "PA", default_value = "1e5", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "PA",
+        default_value = "1e5",
+        allow_negative_numbers = true
+    )]
     pub pressure_min: f64,
     /// Sweep: highest pressure [Pa].
-    #[arg(long, value_name = "PA", default_value = "5e7", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "PA",
+        default_value = "5e7",
+        allow_negative_numbers = true
+    )]
     pub pressure_max: f64,
     /// Sweep: number of pressures.
     #[arg(long, value_name = "N", default_value_t = 100)]
@@ -248,7 +283,13 @@ impl FrictionArgs {
     }
 
     fn run_sweep(&self, f: &Friction, model: ModelName) -> anyhow::Result<()> {
-        let speeds = self.grid("speed", self.speed_min, self.speed_max, self.speed_points, "m/s")?;
+        let speeds = self.grid(
+            "speed",
+            self.speed_min,
+            self.speed_max,
+            self.speed_points,
+            "m/s",
+        )?;
         let pressures = self.grid(
             "pressure",
             self.pressure_min,
@@ -350,7 +391,11 @@ impl FrictionArgs {
             "friction model {model}: {} × {}{}",
             f.velocity_law().as_str(),
             f.coefficient_law().as_str(),
-            if f.is_dynamic() { " (steady state)" } else { "" }
+            if f.is_dynamic() {
+                " (steady state)"
+            } else {
+                ""
+            }
         );
         let fig = Figure {
             title,

@@ -24,7 +24,17 @@ pub const MMPS_PER_MPS: f64 = 1.0e3;
 /// `s` [m/s], `v0` [m/s] > 0; result in [0, 1). At `s = v0` it is tanh 1 ≈ 0.762.
 #[inline]
 pub fn tanh_factor(s: f64, v0: f64) -> f64 {
-    (s / v0).tanh()
+    let x = s / v0;
+    if x < 0.01 {
+        // Taylor series x − x³/3 + 2x⁵/15 − 17x⁷/315; next term 62x⁹/2835 < 3e-20.
+        let x2 = x * x;
+        x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (2.0 / 15.0 - x2 * (17.0 / 315.0))))
+    } else {
+        // (1 − e)/(1 + e) with e = exp(−2x): within ~1e-14 relative for x ≥ 0.01 and
+        // cheaper than libm's tanh.
+        let e = (-2.0 * x).exp();
+        (1.0 - e) / (1.0 + e)
+    }
 }
 
 /// Linear saturation (eq. 4) with `k_sat = 1/v0`: the factor `min(s/v0, 1)`, so that
@@ -107,7 +117,8 @@ pub fn viscous(s: f64, k_v: f64, delta_v: f64) -> f64 {
 pub fn wang(pressure: f64) -> f64 {
     let s = pressure / PA_PER_MPA;
     if s >= 0.37 {
-        0.18 * s.powf(-0.33)
+        // s^−0.33 as exp(−0.33·ln s): the same to a few ulp, ~2× cheaper than powf.
+        0.18 * (-0.33 * s.ln()).exp()
     } else {
         0.25
     }
@@ -126,7 +137,7 @@ pub fn wang(pressure: f64) -> f64 {
 pub fn saikko(pressure: f64) -> f64 {
     let s = pressure / PA_PER_MPA;
     if s >= 1.1 {
-        0.32 * (s / 1.1).powf(-0.68)
+        0.32 * (-0.68 * (s / 1.1).ln()).exp()
     } else {
         let d = s - 1.1;
         0.32 - 0.0579 * d * d
@@ -184,6 +195,10 @@ mod tests {
         // tanh(0.0025/0.005) = tanh(0.5) = (e − 1)/(e + 1) with e = exp(1) = 2.718281828:
         // 1.718281828/3.718281828 = 0.462117157.
         assert!(close(tanh_factor(0.0025, 0.005), 0.462117157, 1e-8));
+        // Both branches agree with tanh: the series below x = 0.01, exp above.
+        for x in [1e-9, 1e-4, 0.0099, 0.01, 0.3, 2.0, 30.0, 800.0] {
+            assert!(close(tanh_factor(x, 1.0), x.tanh(), 2e-14), "x = {x}");
+        }
         // min(0.002/0.005, 1) = 0.4; min(0.02/0.005, 1) = 1.
         assert!(close(saturation_factor(0.002, 0.005), 0.4, 1e-12));
         assert_eq!(saturation_factor(0.02, 0.005), 1.0);
@@ -193,12 +208,24 @@ mod tests {
     fn stribeck_by_hand() {
         // μ_c = 0.065, μ_s = 0.1, v_q = 0.005, δ_q = 2, s = 0.005:
         // 0.065 + 0.035·exp(−1) = 0.065 + 0.035·0.367879441 = 0.077875780.
-        assert!(close(stribeck(0.005, 0.065, 0.1, 0.005, 2.0), 0.077875780, 1e-8));
+        assert!(close(
+            stribeck(0.005, 0.065, 0.1, 0.005, 2.0),
+            0.077875780,
+            1e-8
+        ));
         // δ_q = 1, s = 0.01: 0.065 + 0.035·exp(−2) = 0.065 + 0.035·0.135335283 = 0.069736735.
-        assert!(close(stribeck(0.01, 0.065, 0.1, 0.005, 1.0), 0.069736735, 1e-8));
+        assert!(close(
+            stribeck(0.01, 0.065, 0.1, 0.005, 1.0),
+            0.069736735,
+            1e-8
+        ));
         // δ_q = 1.5, s = 0.01: (2)^1.5 = 2.828427125; exp(−2.828427125) = 0.059105747;
         // 0.065 + 0.035·0.059105747 = 0.067068701.
-        assert!(close(stribeck(0.01, 0.065, 0.1, 0.005, 1.5), 0.067068701, 1e-8));
+        assert!(close(
+            stribeck(0.01, 0.065, 0.1, 0.005, 1.5),
+            0.067068701,
+            1e-8
+        ));
         assert_eq!(stribeck(0.0, 0.065, 0.1, 0.005, 2.0), 0.1);
     }
 
@@ -210,7 +237,11 @@ mod tests {
         // s = 0.001: −0.1·(0.004/0.005)² + 0.1 = −0.1·0.64 + 0.1 = 0.036.
         assert!(close(bengisu_akay(0.001, mc, ms, v0, xi), 0.036, 1e-12));
         // s = 0.105: 0.065 + 0.035·exp(−10·0.1) = 0.065 + 0.035·0.367879441 = 0.077875780.
-        assert!(close(bengisu_akay(0.105, mc, ms, v0, xi), 0.077875780, 1e-8));
+        assert!(close(
+            bengisu_akay(0.105, mc, ms, v0, xi),
+            0.077875780,
+            1e-8
+        ));
         assert_eq!(bengisu_akay(0.0, mc, ms, v0, xi), 0.0);
         // Continuity at v0: both branches give μ_s.
         let below = bengisu_akay(v0 * (1.0 - 1e-12), mc, ms, v0, xi);

@@ -831,7 +831,12 @@ impl Friction {
     /// sees them). For LuGre/Dahl this is their steady state (ż = 0); the simulation uses
     /// [`Friction::bristle`].
     #[inline]
-    pub fn traction(&self, u_t: &Vector3<f64>, pressure: f64, ctx: &FrictionContext) -> Vector3<f64> {
+    pub fn traction(
+        &self,
+        u_t: &Vector3<f64>,
+        pressure: f64,
+        ctx: &FrictionContext,
+    ) -> Vector3<f64> {
         if pressure <= 0.0 {
             return Vector3::zeros();
         }

@@ -66,11 +66,23 @@ fn table1_presets_at_5mpa_10mmps_by_hand() {
 fn ramps_and_stribeck_below_v0_by_hand() {
     let p = 5e6;
     // A1 at s = 2.5 mm/s: 0.065·0.0025/0.005 = 0.0325.
-    assert!(close(law(ModelName::A1).mu(0.0025, p, &ctx()), 0.0325, 1e-12));
+    assert!(close(
+        law(ModelName::A1).mu(0.0025, p, &ctx()),
+        0.0325,
+        1e-12
+    ));
     // A2 at 1 mm/s: Wang(5)·0.2 = 0.02116618.
-    assert!(close(law(ModelName::A2).mu(0.001, p, &ctx()), WANG5 * 0.2, 1e-6));
+    assert!(close(
+        law(ModelName::A2).mu(0.001, p, &ctx()),
+        WANG5 * 0.2,
+        1e-6
+    ));
     // B1 at 2.5 mm/s: −0.1/0.005²·(0.0025−0.005)² + 0.1 = −0.025 + 0.1 = 0.075.
-    assert!(close(law(ModelName::B1).mu(0.0025, p, &ctx()), 0.075, 1e-12));
+    assert!(close(
+        law(ModelName::B1).mu(0.0025, p, &ctx()),
+        0.075,
+        1e-12
+    ));
     // B2 at 2.5 mm/s: μ_s = χ·Wang(5) = 0.162817; ×(1 − 0.25) = 0.122113.
     assert!(close(
         law(ModelName::B2).mu(0.0025, p, &ctx()),
@@ -82,9 +94,17 @@ fn ramps_and_stribeck_below_v0_by_hand() {
     let c = c1.context(5e6, 1.0, 0.01);
     assert!(close(c1.mu(0.0025, p, &c), 0.084326, 2e-5));
     // tanh at 2.5 mm/s: 0.065·tanh(0.5) = 0.065·0.462117157 = 0.030037615.
-    assert!(close(law(ModelName::Tanh).mu(0.0025, p, &ctx()), 0.030037615, 1e-8));
+    assert!(close(
+        law(ModelName::Tanh).mu(0.0025, p, &ctx()),
+        0.030037615,
+        1e-8
+    ));
     // Stribeck (v_q = 0.005, δ_q = 2) at 5 mm/s: 0.065 + 0.035·exp(−1) = 0.077875780.
-    assert!(close(law(ModelName::Stribeck).mu(0.005, p, &ctx()), 0.077875780, 1e-8));
+    assert!(close(
+        law(ModelName::Stribeck).mu(0.005, p, &ctx()),
+        0.077875780,
+        1e-8
+    ));
 }
 
 #[test]
@@ -168,8 +188,15 @@ fn traction_opposes_sliding_with_magnitude_mu_sigma() {
                 let t = f.traction(&u, 8e6, &c);
                 let mag = f.mu(s, 8e6, &c) * 8e6;
                 assert!(t.dot(&u) < 0.0, "{m} s={s}: t·u = {}", t.dot(&u));
-                assert!(t.cross(&u).norm() <= 1e-12 * t.norm() * s, "{m}: not parallel");
-                assert!(close(t.norm(), mag, 1e-12), "{m}: |t| {} vs μσ {mag}", t.norm());
+                assert!(
+                    t.cross(&u).norm() <= 1e-12 * t.norm() * s,
+                    "{m}: not parallel"
+                );
+                assert!(
+                    close(t.norm(), mag, 1e-12),
+                    "{m}: |t| {} vs μσ {mag}",
+                    t.norm()
+                );
             }
         }
     }
@@ -220,7 +247,10 @@ fn sticking_laws_balance_the_external_traction() {
     let f = law(ModelName::Coulomb);
     let small = Vector3::new(1e5, 0.0, 0.0);
     let big = Vector3::new(0.0, 3e5, 4e5); // |t_e| = 5e5 Pa
-    assert_eq!(f.traction(&zero, p, &ctx().with_external_traction(small)), -small);
+    assert_eq!(
+        f.traction(&zero, p, &ctx().with_external_traction(small)),
+        -small
+    );
     let t = f.traction(&zero, p, &ctx().with_external_traction(big));
     assert!(close(t.norm(), 325000.0, 1e-12));
     assert!(t.dot(&big) < 0.0);
@@ -230,7 +260,11 @@ fn sticking_laws_balance_the_external_traction() {
     let t = law(ModelName::CoulombStiction).traction(&zero, p, &ctx().with_external_traction(big));
     assert!((t + big).norm() < 1e-6);
     // μ reported: ‖t‖/σ = 1e5/5e6 = 0.02.
-    assert!(close(f.mu(0.0, p, &ctx().with_external_traction(small)), 0.02, 1e-12));
+    assert!(close(
+        f.mu(0.0, p, &ctx().with_external_traction(small)),
+        0.02,
+        1e-12
+    ));
     // Stribeck at s = 0 sticks up to μ_s.
     let t = law(ModelName::Stribeck).traction(&zero, p, &ctx().with_external_traction(big * 2.0));
     assert!(close(t.norm(), 5e5, 1e-12));
@@ -251,7 +285,11 @@ fn karnopp_dead_band() {
     assert!(close(f.mu(5e-5, p, &ctx()), 0.05, 1e-12));
     // Outside: Coulomb μ_c = 0.065, also with t_e known.
     assert_eq!(f.mu(1e-4, p, &ctx()), 0.065);
-    let t = f.traction(&Vector3::new(0.01, 0.0, 0.0), p, &ctx().with_external_traction(te));
+    let t = f.traction(
+        &Vector3::new(0.01, 0.0, 0.0),
+        p,
+        &ctx().with_external_traction(te),
+    );
     assert!(close(t.x, -0.065 * p, 1e-12));
 }
 
@@ -270,7 +308,11 @@ fn c1_floors_and_cap() {
         ..FrictionParams::default()
     })
     .unwrap();
-    assert!(close(g.mu(0.01, 1e6, &g.context(0.0, 0.0, 0.0)), 0.679820, 1e-5));
+    assert!(close(
+        g.mu(0.01, 1e6, &g.context(0.0, 0.0, 0.0)),
+        0.679820,
+        1e-5
+    ));
     // The node's own pressure does not enter C1 (σ_max does).
     let c = f.context(5e6, 1.0, 0.01);
     assert_eq!(f.mu(0.01, 1e6, &c), f.mu(0.01, 9e6, &c));
@@ -408,7 +450,10 @@ fn params_names_load_and_validate() {
     // Unknown model: the message names the key and the allowed values.
     let e = set("friction.model", Value::String("A9".into())).unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("friction.model") && msg.contains("A9") && msg.contains("B2"), "{msg}");
+    assert!(
+        msg.contains("friction.model") && msg.contains("A9") && msg.contains("B2"),
+        "{msg}"
+    );
     // Nested parameters exist.
     let p = set("friction.lugre.sigma0", Value::from(2e4)).unwrap();
     assert_eq!(p.friction.lugre.sigma0, 2e4);
@@ -421,10 +466,20 @@ fn params_names_load_and_validate() {
     assert!(e.to_string().contains("friction.chi"), "{e}");
     // LuGre needs μ_c > 0.
     let base = set("friction.model", Value::String("lugre".into())).unwrap();
-    let e = apply(&base, vec![("friction.mu_c".into(), Value::from(0.0), "-p".into())]).unwrap_err();
-    assert!(e.to_string().contains("friction.mu_c") && e.to_string().contains("lugre"), "{e}");
+    let e = apply(
+        &base,
+        vec![("friction.mu_c".into(), Value::from(0.0), "-p".into())],
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("friction.mu_c") && e.to_string().contains("lugre"),
+        "{e}"
+    );
     // Defaults are the paper's.
     let d = FrictionParams::default();
-    assert_eq!((d.model, d.mu_c, d.mu_s, d.v0, d.xi), (ModelName::B2, 0.065, 0.1, 0.005, 10.0));
+    assert_eq!(
+        (d.model, d.mu_c, d.mu_s, d.v0, d.xi),
+        (ModelName::B2, 0.065, 0.1, 0.005, 10.0)
+    );
     assert!(close(d.chi, 1.5384615, 1e-7));
 }
