@@ -70,3 +70,8 @@ knee_sim:
       cs_floor: 0.001             # -, floor of the cross-shear ratio in methods ii and iii
       cycles: 5000000.0           # -, cycles in service for extrapolated wear and creep
       update_every: 0             # cycles between insert-surface updates with wear (0 = never)
+    record:
+      chunk_duration: 1.0         # s, longest log-time span of one MCAP chunk (what a crash can lose at most)
+      chunk_size: 1048576         # bytes, uncompressed size at which a chunk closes early
+      compression: zstd           # zstd | none
+      queue_capacity: 4096        # messages queued to the writer thread; a full queue drops and counts
