@@ -30,6 +30,7 @@ pub mod params;
 pub mod plot;
 pub mod record;
 pub mod sim;
+pub mod topics;
 pub mod wear;
 
 pub use error::{Error, Result};

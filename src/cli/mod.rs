@@ -2,6 +2,8 @@
 //! turns arguments into library calls.
 
 mod friction;
+mod gait;
+mod gait_source;
 mod geometry;
 mod info;
 
@@ -86,8 +88,7 @@ pub enum Command {
     )]
     Study(Pending),
     /// Write gait bags: the built-in level-walking profile, or one converted from CSV/.sto.
-    #[command(after_help = "Example:\n  knee_sim gait --out bags/walking.mcap --cycles 5")]
-    Gait(Pending),
+    Gait(gait::GaitArgs),
     /// Write the built-in implant's STLs and report the tibial grid for a mesh size.
     Geometry(geometry::GeometryArgs),
     /// Tabulate and plot the friction coefficient μ(speed, pressure) of any friction law.
@@ -114,7 +115,7 @@ impl Command {
             Command::Replay(_) => pending("replay", "MCAP replay"),
             Command::Wear(_) => pending("wear", "the wear and creep analysis"),
             Command::Study(_) => pending("study", "the paper's studies"),
-            Command::Gait(_) => pending("gait", "gait bags"),
+            Command::Gait(a) => a.run(),
             Command::Geometry(a) => a.run(),
             Command::Friction(a) => a.run(),
             Command::Info(a) => a.run(),

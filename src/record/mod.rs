@@ -14,6 +14,7 @@
 //! - [`recover()`]: `knee_sim info --recover`: the intact part of a damaged file.
 
 mod bag;
+pub mod gait_bag;
 mod info;
 mod qos;
 mod reader;
