@@ -1,0 +1,203 @@
+//! Recordings checked by independent readers: the Python `mcap` + `mcap-ros2-support`
+//! packages (decoding from the schemas embedded in the file) and `rosbags` (typestore
+//! from the embedded schemas; its own serializer re-encodes every message), run as the
+//! scripts in `tests/python/`.
+//!
+//! The interpreter is `$KNEE_SIM_PYTHON`, default `.venv/bin/python` at the repository
+//! root (made by `launch_scripts/setup_venv.sh`). Without it the tests print a note and
+//! pass, unless `CI=true`, where they fail.
+
+mod record_support;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use knee_sim::msgs::std_msgs::Float64;
+use knee_sim::record::{self, Qos, RecordOptions, Recorder};
+use record_support::*;
+
+fn python() -> Option<PathBuf> {
+    let py = std::env::var_os("KNEE_SIM_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    if py.exists() {
+        return Some(py);
+    }
+    let msg = format!(
+        "no Python reader interpreter at {} (set KNEE_SIM_PYTHON, or run \
+         launch_scripts/setup_venv.sh)",
+        py.display()
+    );
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{msg}");
+    }
+    // Straight to stderr, past the test harness's capture, so the note is seen.
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
+    None
+}
+
+/// Run `tests/python/<script>` with `args`; panics with its output unless it succeeds.
+fn run(py: &Path, script: &str, args: &[&Path]) -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python");
+    let out = Command::new(py)
+        .arg(dir.join(script))
+        .args(args)
+        .current_dir(&dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", py.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "{script} failed ({}):\n{stdout}\n{stderr}",
+        out.status
+    );
+    println!("{stdout}");
+    stdout
+}
+
+fn write_expected(path: &Path, exp: &[Expected]) {
+    std::fs::write(path, serde_json::to_string(exp).unwrap()).unwrap();
+}
+
+#[test]
+fn mcap_ros2_support_decodes_every_type() {
+    let Some(py) = python() else { return };
+    let dir = scratch("py-mcap");
+    let file = dir.join("all.mcap");
+    let exp = record_every_type(&file, false, 3);
+    let json = dir.join("expected.json");
+    write_expected(&json, &exp);
+    let out = run(&py, "check_mcap_ros2.py", &[&file, &json]);
+    assert!(
+        out.contains(&format!("{} messages of {TYPE_COUNT} types", exp.len())),
+        "{out}"
+    );
+}
+
+#[test]
+fn rosbags_decodes_and_reencodes_every_type() {
+    let Some(py) = python() else { return };
+    let dir = scratch("py-rosbags");
+    let file = dir.join("all.mcap");
+    let exp = record_every_type(&file, false, 3);
+    let json = dir.join("expected.json");
+    write_expected(&json, &exp);
+    let out = run(&py, "check_rosbags.py", &[&file, &json]);
+    assert!(
+        out.contains(&format!("{} re-encoded to identical bytes", exp.len())),
+        "{out}"
+    );
+}
+
+#[test]
+fn rosbags_reads_the_bag_folder() {
+    let Some(py) = python() else { return };
+    let dir = scratch("py-bagdir");
+    let bag = dir.join("walking");
+    let exp = record_every_type(&bag, true, 2);
+    let json = dir.join("expected.json");
+    write_expected(&json, &exp);
+    // A folder path makes rosbags read metadata.yaml, then the .mcap it names.
+    let out = run(&py, "check_rosbags.py", &[&bag, &json]);
+    assert!(out.contains(&format!("{} messages", exp.len())), "{out}");
+}
+
+fn record_flexion(path: &Path, n: u64) {
+    let rec = Recorder::create(path, RecordOptions::default()).unwrap();
+    let ch = rec
+        .channel::<Float64>("/knee/flexion_angle", Qos::ros_default())
+        .unwrap();
+    for i in 0..n {
+        rec.write(&ch, i * 10_000_000, &Float64 { data: i as f64 })
+            .unwrap();
+    }
+    rec.close().unwrap();
+}
+
+#[test]
+fn recovered_files_are_read_by_independent_readers() {
+    let Some(py) = python() else { return };
+    let dir = scratch("py-recover");
+    let good = dir.join("good.mcap");
+    let n = 500;
+    record_flexion(&good, n);
+    run(
+        &py,
+        "check_sequence.py",
+        &[&good, Path::new(&n.to_string())],
+    );
+    let bytes = std::fs::read(&good).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let data: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| !c.message_index_offsets.is_empty())
+        .collect();
+    let count = |c: &mcap::records::ChunkIndex| -> u64 {
+        summary
+            .read_message_indexes(&bytes, c)
+            .unwrap()
+            .values()
+            .map(|v| v.len() as u64)
+            .sum()
+    };
+
+    // Truncated in the 3rd data chunk: both readers refuse the file; the recovered file
+    // has exactly the messages of the first two data chunks.
+    let c = data[2];
+    let cut = dir.join("cut.mcap");
+    std::fs::write(
+        &cut,
+        &bytes[..(c.chunk_start_offset + c.chunk_length / 2) as usize],
+    )
+    .unwrap();
+    run(&py, "check_sequence.py", &[&cut, Path::new("--unreadable")]);
+    let fixed = dir.join("cut.recovered.mcap");
+    let report = record::recover(&cut, &fixed).unwrap();
+    let kept = count(data[0]) + count(data[1]);
+    assert_eq!(report.messages_kept, kept);
+    run(
+        &py,
+        "check_sequence.py",
+        &[&fixed, Path::new(&kept.to_string())],
+    );
+
+    // A corrupted chunk (the first data chunk, so that the values still count 0..):
+    // rosbags and the CRC-checking mcap reader refuse it; the recovery keeps the rest.
+    let first = data[0];
+    let mut flipped = bytes.clone();
+    let mid = (first.chunk_start_offset + first.chunk_length * 2 / 3) as usize;
+    for b in &mut flipped[mid..mid + 8] {
+        *b ^= 0xa5;
+    }
+    let bad = dir.join("flipped.mcap");
+    std::fs::write(&bad, &flipped).unwrap();
+    run(&py, "check_sequence.py", &[&bad, Path::new("--unreadable")]);
+    let fixed = dir.join("flipped.recovered.mcap");
+    let report = record::recover(&bad, &fixed).unwrap();
+    assert_eq!(report.dropped[0].messages, Some(count(first)));
+    assert_eq!(report.messages_kept, n - count(first));
+    // The survivors start at the first message of the second data chunk.
+    let out = run(&py, "check_mcap_first.py", &[&fixed]);
+    assert!(
+        out.contains(&format!(
+            "first {} count {}",
+            count(first),
+            n - count(first)
+        )),
+        "{out}"
+    );
+
+    // Not MCAP: our reader and both independent readers refuse it.
+    let text = dir.join("gait.mcap");
+    std::fs::write(&text, "time,flexion,fx,fy,fz,mx,my,mz\n0,0,0,0,0,0,0,0\n").unwrap();
+    run(
+        &py,
+        "check_sequence.py",
+        &[&text, Path::new("--unreadable")],
+    );
+    assert!(record::recover(&text, dir.join("x.mcap")).is_err());
+    assert!(record::info(&text).is_err());
+}
