@@ -567,3 +567,97 @@ fn kill_9_loses_at_most_the_open_chunk() {
     );
     assert!(vals.iter().enumerate().all(|(i, v)| *v == i as f64));
 }
+
+#[test]
+fn recorder_is_shareable_across_threads() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<Recorder>();
+    assert_send_sync::<record::Channel<PoseStamped>>();
+    let dir = scratch("threads");
+    let file = dir.join("threads.mcap");
+    let rec = Recorder::create(&file, RecordOptions::default()).unwrap();
+    std::thread::scope(|s| {
+        for k in 0..4u64 {
+            let rec = &rec;
+            s.spawn(move || {
+                let ch = rec
+                    .channel::<Float64>(&format!("/t{k}"), Qos::ros_default())
+                    .unwrap();
+                for i in 0..250u64 {
+                    rec.write(&ch, i * 1000 + k, &Float64 { data: i as f64 })
+                        .unwrap();
+                }
+            });
+        }
+    });
+    let stats = rec.close().unwrap();
+    assert_eq!(stats.messages + stats.dropped, 1000);
+    assert_eq!(record::info(&file).unwrap().message_count, stats.messages);
+}
+
+/// Files as other writers make them (rosbag2's defaults: uncompressed chunks without
+/// CRCs; lz4; no chunks at all) read back through the same reader.
+#[test]
+fn reads_files_of_other_writer_settings() {
+    use knee_sim::msgs::RosMessage;
+    let dir = scratch("others");
+    for (name, opts) in [
+        (
+            "rosbag2_default.mcap",
+            mcap::WriteOptions::new()
+                .compression(None)
+                .calculate_chunk_crcs(false),
+        ),
+        (
+            "lz4.mcap",
+            mcap::WriteOptions::new().compression(Some(mcap::Compression::Lz4)),
+        ),
+        (
+            "unchunked.mcap",
+            mcap::WriteOptions::new().use_chunks(false),
+        ),
+    ] {
+        let path = dir.join(name);
+        let mut w = opts
+            .profile("ros2")
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&path).unwrap(),
+            ))
+            .unwrap();
+        let sid = w
+            .add_schema(
+                &Float64::type_name(),
+                "ros2msg",
+                Float64::full_definition().as_bytes(),
+            )
+            .unwrap();
+        let cid = w
+            .add_channel(sid, "/knee/flexion_angle", "cdr", &Default::default())
+            .unwrap();
+        for i in 0..50u32 {
+            let data = knee_sim::msgs::to_cdr(&Float64 { data: i as f64 }).unwrap();
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: cid,
+                    sequence: 0,
+                    log_time: i as u64 * 1000,
+                    publish_time: i as u64 * 1000,
+                },
+                &data,
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        assert_eq!(
+            data_values(&path),
+            (0..50).map(f64::from).collect::<Vec<_>>(),
+            "{name}"
+        );
+        let info = record::info(&path).unwrap();
+        assert_eq!(info.message_count, 50, "{name}");
+        let r = record::recover(&path, dir.join(format!("re_{name}"))).unwrap();
+        assert_eq!(r.messages_kept, 50, "{name}");
+        assert!(r.dropped.is_empty(), "{name}");
+    }
+}
