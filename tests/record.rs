@@ -548,8 +548,23 @@ fn kill_9_loses_at_most_the_open_chunk() {
         .unwrap();
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
     assert!(lines.any(|l| l.unwrap().contains("written")));
-    // Let the writer thread drain its queue (well under the 1 s idle flush).
-    std::thread::sleep(Duration::from_millis(300));
+    // Let the writer thread drain its queue: wait until the file stops growing. (Should
+    // the 1 s idle flush come first, the open chunk is on disk too: still within the
+    // bounds checked below.)
+    let size = || std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
+    let mut last = (0, 0);
+    for _ in 0..50 {
+        std::thread::sleep(Duration::from_millis(100));
+        let now = size();
+        last = if now == last.0 {
+            (now, last.1 + 1)
+        } else {
+            (now, 0)
+        };
+        if last.1 >= 2 && now > 0 {
+            break;
+        }
+    }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
 

@@ -98,3 +98,33 @@ impl Section for RecordParams {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::Params;
+
+    #[test]
+    fn record_params_are_in_the_tree_and_checked() {
+        let p = Params::default()
+            .with("record.chunk_duration", serde_yaml_ng::Value::from(0.25))
+            .unwrap();
+        assert_eq!(p.record.chunk_duration, 0.25);
+        let opts = super::RecordOptions::from(&p.record);
+        assert_eq!(opts.chunk_duration_ns, 250_000_000);
+        let p = p
+            .with("record.compression", serde_yaml_ng::Value::from("none"))
+            .unwrap();
+        assert_eq!(p.record.compression, super::Compression::None);
+        let e = Params::default()
+            .with("record.chunk_duration", serde_yaml_ng::Value::from(0.0))
+            .unwrap_err();
+        assert!(e.to_string().contains("record.chunk_duration"), "{e}");
+        let e = Params::default()
+            .with("record.queue_capacity", serde_yaml_ng::Value::from(0))
+            .unwrap_err();
+        assert!(e.to_string().contains("record.queue_capacity"), "{e}");
+        assert!(Params::default()
+            .with("record.compression", serde_yaml_ng::Value::from("lz5"))
+            .is_err());
+    }
+}
