@@ -44,6 +44,7 @@ fn run(py: &Path, script: &str, args: &[&Path]) -> String {
         .arg(dir.join(script))
         .args(args)
         .current_dir(&dir)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
         .output()
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", py.display()));
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
