@@ -1,0 +1,591 @@
+//! Indexed triangle meshes and the repairs an imported STL needs (paper §5.3):
+//! vertex merging, removal of zero-area facets, consistent outward winding, removal of
+//! facets that cannot touch the partner, and Laplacian smoothing.
+//!
+//! Units are whatever the caller uses (the import path works in metres). Winding:
+//! counter-clockwise seen from outside, so `(b − a) × (c − a)` is the outward normal.
+
+use std::collections::{HashMap, VecDeque};
+
+use nalgebra::{Point3, Vector3};
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+
+use super::stl::Facet;
+
+/// An indexed triangle mesh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub vertices: Vec<Point3<f64>>,
+    /// Triangles as indices into `vertices`, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// An axis-aligned box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Smallest corner.
+    pub min: Point3<f64>,
+    /// Largest corner.
+    pub max: Point3<f64>,
+}
+
+impl Bounds {
+    /// The box's diagonal vector.
+    pub fn extent(&self) -> Vector3<f64> {
+        self.max - self.min
+    }
+    /// Euclidean distance from `p` to the box (0 inside).
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        let mut d2 = 0.0;
+        for k in 0..3 {
+            let e = (self.min[k] - p[k]).max(p[k] - self.max[k]).max(0.0);
+            d2 += e * e;
+        }
+        d2.sqrt()
+    }
+}
+
+/// What [`Mesh::orient`] changed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct OrientReport {
+    /// Facets flipped so that neighbours traverse shared edges in opposite directions.
+    pub flipped_for_consistency: usize,
+    /// Connected components whose winding was reversed as a whole to face outward.
+    pub components_reversed: usize,
+    /// Number of connected components.
+    pub components: usize,
+    /// Edges shared by more than two facets (left as they are).
+    pub non_manifold_edges: usize,
+    /// Edges used by only one facet (the mesh is open there).
+    pub boundary_edges: usize,
+    /// Components in which no consistent winding exists (non-orientable).
+    pub non_orientable_components: usize,
+}
+
+/// How each connected component decides which side is "outside".
+#[derive(Debug, Clone, Copy)]
+pub enum Outward {
+    /// Closed components: positive enclosed volume. Open components: normals point away
+    /// from this point on (area-weighted) average.
+    AwayFrom(Point3<f64>),
+    /// Closed components: positive volume. Open components: normals point along this
+    /// direction on average.
+    Along(Vector3<f64>),
+}
+
+impl Mesh {
+    /// Build from a triangle soup, merging vertices closer than `tol` (exact duplicates
+    /// always merge). Returns the mesh and how many soup vertices were merged away.
+    pub fn from_soup(facets: &[Facet], tol: f64) -> (Mesh, usize) {
+        let tol = tol.max(f64::MIN_POSITIVE);
+        let key = |p: &Point3<f64>| {
+            (
+                (p.x / tol).floor() as i64,
+                (p.y / tol).floor() as i64,
+                (p.z / tol).floor() as i64,
+            )
+        };
+        let mut cells: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+        let mut vertices: Vec<Point3<f64>> = Vec::new();
+        let mut triangles = Vec::with_capacity(facets.len());
+        let mut find_or_add = |p: &Point3<f64>, vertices: &mut Vec<Point3<f64>>| -> u32 {
+            let (i, j, k) = key(p);
+            for di in -1..=1 {
+                for dj in -1..=1 {
+                    for dk in -1..=1 {
+                        if let Some(list) = cells.get(&(i + di, j + dj, k + dk)) {
+                            for &v in list {
+                                if (vertices[v as usize] - p).norm() <= tol {
+                                    return v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            let id = vertices.len() as u32;
+            vertices.push(*p);
+            cells.entry((i, j, k)).or_default().push(id);
+            id
+        };
+        for f in facets {
+            let t = [
+                find_or_add(&f[0], &mut vertices),
+                find_or_add(&f[1], &mut vertices),
+                find_or_add(&f[2], &mut vertices),
+            ];
+            triangles.push(t);
+        }
+        let merged = 3 * facets.len() - vertices.len();
+        (
+            Mesh {
+                vertices,
+                triangles,
+            },
+            merged,
+        )
+    }
+
+    /// The triangles as a soup.
+    pub fn facets(&self) -> impl ExactSizeIterator<Item = Facet> + '_ {
+        self.triangles.iter().map(|t| {
+            [
+                self.vertices[t[0] as usize],
+                self.vertices[t[1] as usize],
+                self.vertices[t[2] as usize],
+            ]
+        })
+    }
+
+    /// `(b − a) × (c − a)` of triangle `i` (twice the area, along the outward normal).
+    pub fn scaled_normal(&self, i: usize) -> Vector3<f64> {
+        let [a, b, c] = self.triangles[i];
+        let (a, b, c) = (
+            self.vertices[a as usize],
+            self.vertices[b as usize],
+            self.vertices[c as usize],
+        );
+        (b - a).cross(&(c - a))
+    }
+
+    /// Unit outward normal of triangle `i` (zero for a degenerate triangle).
+    pub fn normal(&self, i: usize) -> Vector3<f64> {
+        let n = self.scaled_normal(i);
+        let l = n.norm();
+        if l > 0.0 {
+            n / l
+        } else {
+            n
+        }
+    }
+
+    /// Centroid of triangle `i`.
+    pub fn centroid(&self, i: usize) -> Point3<f64> {
+        let [a, b, c] = self.triangles[i];
+        Point3::from(
+            (self.vertices[a as usize].coords
+                + self.vertices[b as usize].coords
+                + self.vertices[c as usize].coords)
+                / 3.0,
+        )
+    }
+
+    /// Total area.
+    pub fn area(&self) -> f64 {
+        (0..self.triangles.len())
+            .map(|i| 0.5 * self.scaled_normal(i).norm())
+            .sum()
+    }
+
+    /// Signed enclosed volume (positive for a closed, outward-wound mesh).
+    pub fn signed_volume(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let a = self.vertices[t[0] as usize].coords;
+                let b = self.vertices[t[1] as usize].coords;
+                let c = self.vertices[t[2] as usize].coords;
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Bounding box of the vertices used by triangles (None if there are none).
+    pub fn bounds(&self) -> Option<Bounds> {
+        let mut it = self.triangles.iter().flatten();
+        let first = self.vertices[*it.next()? as usize];
+        let mut b = Bounds {
+            min: first,
+            max: first,
+        };
+        for &v in self.triangles.iter().flatten() {
+            let p = self.vertices[v as usize];
+            for k in 0..3 {
+                b.min[k] = b.min[k].min(p[k]);
+                b.max[k] = b.max[k].max(p[k]);
+            }
+        }
+        Some(b)
+    }
+
+    /// Apply `f` to every vertex.
+    pub fn map_vertices(&mut self, f: impl Fn(&Point3<f64>) -> Point3<f64>) {
+        for v in &mut self.vertices {
+            *v = f(v);
+        }
+    }
+
+    /// Reverse the winding of every triangle.
+    pub fn reverse(&mut self) {
+        for t in &mut self.triangles {
+            t.swap(1, 2);
+        }
+    }
+
+    /// Remove triangles with two equal indices or area at most `min_area`. Returns how
+    /// many were removed.
+    pub fn remove_degenerate(&mut self, min_area: f64) -> usize {
+        let before = self.triangles.len();
+        let keep: Vec<bool> = (0..before)
+            .map(|i| {
+                let [a, b, c] = self.triangles[i];
+                a != b && b != c && a != c && 0.5 * self.scaled_normal(i).norm() > min_area
+            })
+            .collect();
+        let mut k = keep.iter();
+        self.triangles.retain(|_| *k.next().unwrap());
+        before - self.triangles.len()
+    }
+
+    /// Keep the triangles for which `keep(i)` is true, then drop unused vertices.
+    /// Returns how many triangles were removed.
+    pub fn retain_triangles(&mut self, keep: impl Fn(usize) -> bool) -> usize {
+        let before = self.triangles.len();
+        let flags: Vec<bool> = (0..before).map(keep).collect();
+        let mut k = flags.iter();
+        self.triangles.retain(|_| *k.next().unwrap());
+        self.compact();
+        before - self.triangles.len()
+    }
+
+    /// Drop vertices no triangle uses and renumber.
+    pub fn compact(&mut self) {
+        let mut map = vec![u32::MAX; self.vertices.len()];
+        let mut verts = Vec::new();
+        for t in &mut self.triangles {
+            for v in t.iter_mut() {
+                let m = &mut map[*v as usize];
+                if *m == u32::MAX {
+                    *m = verts.len() as u32;
+                    verts.push(self.vertices[*v as usize]);
+                }
+                *v = *m;
+            }
+        }
+        self.vertices = verts;
+    }
+
+    /// Undirected edge → the triangles using it, with the direction each traverses it
+    /// (`true` if the triangle goes from the smaller to the larger index).
+    fn edge_map(&self) -> HashMap<(u32, u32), Vec<(u32, bool)>> {
+        let mut m: HashMap<(u32, u32), Vec<(u32, bool)>> = HashMap::new();
+        for (i, t) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                m.entry(key).or_default().push((i as u32, a < b));
+            }
+        }
+        m
+    }
+
+    /// Make the winding consistent within each connected component (neighbours traverse
+    /// a shared edge in opposite directions), then reverse components that face inward
+    /// according to `outward`.
+    pub fn orient(&mut self, outward: Outward) -> OrientReport {
+        let n = self.triangles.len();
+        let edges = self.edge_map();
+        let mut rep = OrientReport::default();
+        // adjacency: for each triangle, (neighbour, same_direction_on_shared_edge)
+        let mut adj: Vec<Vec<(u32, bool)>> = vec![Vec::new(); n];
+        for users in edges.values() {
+            match users.len() {
+                1 => rep.boundary_edges += 1,
+                2 => {
+                    let (a, da) = users[0];
+                    let (b, db) = users[1];
+                    if a != b {
+                        adj[a as usize].push((b, da == db));
+                        adj[b as usize].push((a, da == db));
+                    }
+                }
+                _ => rep.non_manifold_edges += 1,
+            }
+        }
+        // flip[i]: whether triangle i must be reversed relative to its component's seed
+        let mut flip = vec![false; n];
+        let mut comp = vec![u32::MAX; n];
+        let mut ncomp = 0u32;
+        let mut comp_bad = Vec::new();
+        for seed in 0..n {
+            if comp[seed] != u32::MAX {
+                continue;
+            }
+            comp[seed] = ncomp;
+            let mut bad = false;
+            let mut q = VecDeque::from([seed as u32]);
+            while let Some(t) = q.pop_front() {
+                for &(nb, same) in &adj[t as usize] {
+                    // same direction on the shared edge → they disagree unless one flips
+                    let want = flip[t as usize] ^ same;
+                    if comp[nb as usize] == u32::MAX {
+                        comp[nb as usize] = ncomp;
+                        flip[nb as usize] = want;
+                        q.push_back(nb);
+                    } else if flip[nb as usize] != want {
+                        bad = true;
+                    }
+                }
+            }
+            comp_bad.push(bad);
+            ncomp += 1;
+        }
+        rep.components = ncomp as usize;
+        rep.non_orientable_components = comp_bad.iter().filter(|b| **b).count();
+        // Within each component choose the flip polarity that changes fewer facets.
+        let mut counts = vec![(0usize, 0usize); ncomp as usize];
+        for i in 0..n {
+            let c = &mut counts[comp[i] as usize];
+            if flip[i] {
+                c.1 += 1;
+            } else {
+                c.0 += 1;
+            }
+        }
+        for i in 0..n {
+            let (keep, flipn) = counts[comp[i] as usize];
+            let invert = flipn > keep;
+            if flip[i] != invert {
+                self.triangles[i].swap(1, 2);
+                rep.flipped_for_consistency += 1;
+            }
+        }
+        // Now decide outward per component.
+        let mut vol = vec![0.0; ncomp as usize];
+        let mut dir = vec![0.0; ncomp as usize];
+        let mut closed = vec![true; ncomp as usize];
+        for users in edges.values() {
+            if users.len() == 1 {
+                closed[comp[users[0].0 as usize] as usize] = false;
+            }
+        }
+        for (i, &ci) in comp.iter().enumerate() {
+            let c = ci as usize;
+            let t = self.triangles[i];
+            let a = self.vertices[t[0] as usize].coords;
+            let b = self.vertices[t[1] as usize].coords;
+            let cc = self.vertices[t[2] as usize].coords;
+            vol[c] += a.dot(&b.cross(&cc)) / 6.0;
+            let sn = self.scaled_normal(i);
+            dir[c] += match outward {
+                Outward::AwayFrom(o) => {
+                    let r = self.centroid(i) - o;
+                    let l = r.norm();
+                    if l > 0.0 {
+                        sn.dot(&r) / l
+                    } else {
+                        0.0
+                    }
+                }
+                Outward::Along(d) => sn.dot(&d),
+            };
+        }
+        let reverse: Vec<bool> = (0..ncomp as usize)
+            .map(|c| {
+                if closed[c] {
+                    vol[c] < 0.0
+                } else {
+                    dir[c] < 0.0
+                }
+            })
+            .collect();
+        rep.components_reversed = reverse.iter().filter(|r| **r).count();
+        for i in 0..n {
+            if reverse[comp[i] as usize] {
+                self.triangles[i].swap(1, 2);
+            }
+        }
+        rep
+    }
+
+    /// Vertex neighbours (one ring) and a flag for vertices on an open boundary.
+    fn rings(&self) -> (Vec<Vec<u32>>, Vec<bool>) {
+        let mut ring: Vec<Vec<u32>> = vec![Vec::new(); self.vertices.len()];
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                ring[a as usize].push(b);
+                ring[b as usize].push(a);
+            }
+        }
+        for r in &mut ring {
+            r.sort_unstable();
+            r.dedup();
+        }
+        let mut boundary = vec![false; self.vertices.len()];
+        for (&(a, b), users) in &self.edge_map() {
+            if users.len() != 2 {
+                boundary[a as usize] = true;
+                boundary[b as usize] = true;
+            }
+        }
+        (ring, boundary)
+    }
+
+    /// Laplacian smoothing (paper §5.3): `iterations` passes of
+    /// `x ← x + λ·(mean of neighbours − x)`; with `mu` < 0 each pass is followed by a
+    /// second one with factor μ (Taubin's λ|μ smoothing, which does not shrink the
+    /// surface). Vertices on open boundaries and non-manifold edges stay fixed.
+    pub fn smooth(&mut self, iterations: u32, lambda: f64, mu: f64) {
+        if iterations == 0 {
+            return;
+        }
+        let (ring, fixed) = self.rings();
+        let mut next = self.vertices.clone();
+        let mut pass = |verts: &mut Vec<Point3<f64>>, f: f64| {
+            for (i, r) in ring.iter().enumerate() {
+                if fixed[i] || r.is_empty() {
+                    next[i] = verts[i];
+                    continue;
+                }
+                let mean: Vector3<f64> = r
+                    .iter()
+                    .map(|&j| verts[j as usize].coords)
+                    .sum::<Vector3<f64>>()
+                    / r.len() as f64;
+                next[i] = verts[i] + f * (mean - verts[i].coords);
+            }
+            std::mem::swap(verts, &mut next);
+        };
+        for _ in 0..iterations {
+            pass(&mut self.vertices, lambda);
+            if mu < 0.0 {
+                pass(&mut self.vertices, mu);
+            }
+        }
+    }
+
+    /// A parry triangle mesh with oriented pseudo-normals (for signed distances) and
+    /// merged duplicate vertices (see PERF_NOTES: a soup gives wrong signs otherwise).
+    pub fn to_parry(&self) -> Option<TriMesh> {
+        let verts: Vec<parry3d_f64::na::Point3<f64>> = self
+            .vertices
+            .iter()
+            .map(|p| parry3d_f64::na::Point3::new(p.x, p.y, p.z))
+            .collect();
+        TriMesh::with_flags(
+            verts,
+            self.triangles.clone(),
+            TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
+        )
+        .ok()
+    }
+
+    /// Number of edges used by exactly one triangle (0 for a closed mesh).
+    pub fn boundary_edge_count(&self) -> usize {
+        self.edge_map().values().filter(|u| u.len() == 1).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A closed unit cube as a soup (outward winding), 12 facets.
+    pub(crate) fn cube_soup() -> Vec<Facet> {
+        let p = |x: f64, y: f64, z: f64| Point3::new(x, y, z);
+        let quads = [
+            [p(0., 0., 0.), p(0., 1., 0.), p(1., 1., 0.), p(1., 0., 0.)], // z=0, normal −z
+            [p(0., 0., 1.), p(1., 0., 1.), p(1., 1., 1.), p(0., 1., 1.)], // z=1
+            [p(0., 0., 0.), p(1., 0., 0.), p(1., 0., 1.), p(0., 0., 1.)], // y=0
+            [p(0., 1., 0.), p(0., 1., 1.), p(1., 1., 1.), p(1., 1., 0.)], // y=1
+            [p(0., 0., 0.), p(0., 0., 1.), p(0., 1., 1.), p(0., 1., 0.)], // x=0
+            [p(1., 0., 0.), p(1., 1., 0.), p(1., 1., 1.), p(1., 0., 1.)], // x=1
+        ];
+        let mut out = Vec::new();
+        for q in quads {
+            out.push([q[0], q[1], q[2]]);
+            out.push([q[0], q[2], q[3]]);
+        }
+        out
+    }
+
+    #[test]
+    fn cube_merges_to_8_vertices_and_has_unit_volume() {
+        let (m, merged) = Mesh::from_soup(&cube_soup(), 1e-9);
+        assert_eq!(m.vertices.len(), 8);
+        assert_eq!(merged, 36 - 8);
+        assert!((m.signed_volume() - 1.0).abs() < 1e-12);
+        assert!((m.area() - 6.0).abs() < 1e-12);
+        assert_eq!(m.boundary_edge_count(), 0);
+    }
+
+    #[test]
+    fn near_duplicates_merge_within_tolerance() {
+        let mut s = cube_soup();
+        s[3][1].x += 3e-10;
+        let (m, _) = Mesh::from_soup(&s, 1e-9);
+        assert_eq!(m.vertices.len(), 8);
+    }
+
+    #[test]
+    fn orient_repairs_flipped_facets_and_inverted_components() {
+        let mut s = cube_soup();
+        s[4].swap(1, 2);
+        s[7].swap(1, 2);
+        let (mut m, _) = Mesh::from_soup(&s, 1e-9);
+        let r = m.orient(Outward::AwayFrom(Point3::new(0.5, 0.5, 0.5)));
+        assert_eq!(r.flipped_for_consistency, 2);
+        assert_eq!(r.components_reversed, 0);
+        assert!((m.signed_volume() - 1.0).abs() < 1e-12);
+        // whole mesh inverted
+        m.reverse();
+        let r = m.orient(Outward::AwayFrom(Point3::new(0.5, 0.5, 0.5)));
+        assert_eq!(r.components_reversed, 1);
+        assert!((m.signed_volume() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn open_surface_orientation_follows_the_hint() {
+        let s = cube_soup();
+        // keep the z=1 face only, wound inward
+        let mut top = vec![s[2], s[3]];
+        for t in &mut top {
+            t.swap(1, 2);
+        }
+        let (mut m, _) = Mesh::from_soup(&top, 1e-9);
+        let r = m.orient(Outward::Along(Vector3::z()));
+        assert_eq!(r.components_reversed, 1);
+        assert!(m.normal(0).z > 0.99);
+        assert_eq!(r.boundary_edges, 4);
+    }
+
+    #[test]
+    fn degenerate_facets_are_removed() {
+        let mut s = cube_soup();
+        s.push([s[0][0], s[0][0], s[0][1]]);
+        s.push([
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(0.5, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+        ]);
+        let (mut m, _) = Mesh::from_soup(&s, 1e-9);
+        assert_eq!(m.remove_degenerate(1e-15), 2);
+        assert_eq!(m.triangles.len(), 12);
+    }
+
+    #[test]
+    fn laplacian_smoothing_moves_a_spike_toward_its_neighbours() {
+        // a flat 3x3 vertex patch with the centre raised
+        let mut m = Mesh::default();
+        for j in 0..3 {
+            for i in 0..3 {
+                m.vertices.push(Point3::new(i as f64, j as f64, 0.0));
+            }
+        }
+        m.vertices[4].z = 1.0;
+        for j in 0..2u32 {
+            for i in 0..2u32 {
+                let a = j * 3 + i;
+                m.triangles.push([a, a + 1, a + 4]);
+                m.triangles.push([a, a + 4, a + 3]);
+            }
+        }
+        m.smooth(1, 0.5, 0.0);
+        // centre has 6 neighbours at z = 0 (diagonal mesh): z ← 1 + 0.5·(0 − 1)
+        assert!((m.vertices[4].z - 0.5).abs() < 1e-12);
+        // boundary vertices fixed
+        assert_eq!(m.vertices[0], Point3::new(0.0, 0.0, 0.0));
+    }
+}
