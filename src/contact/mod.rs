@@ -1,10 +1,100 @@
-//! Elastic-foundation (Kelvin–Voigt) contact (paper §3, §5.3; SPEC §3). Stub: filled in
-//! by the contact work.
+//! Elastic-foundation (Kelvin–Voigt) contact between the femoral component and the
+//! tibial insert (paper §3, §5.3; SPEC §3).
+//!
+//! # Model
+//! The slave nodes are the tibial grid ([`crate::geometry::BearingGrid`]); the master is
+//! the femoral surface. For each node the signed penetration `D` (eq. 24: `D ≤ 0` is
+//! contact) is the signed distance from the node to the femoral surface. Each node
+//! carries an independent Kelvin–Voigt element (eq. 22, with the non-adhesive `max`):
+//!
+//! ```text
+//! σ = max(0, −K·D − K·τ·Ḋ),   K = Λ/Ξ,   Λ = (1 − ν)·E / ((1 + ν)(1 − 2ν))
+//! ```
+//!
+//! with Ξ the insert thickness under the node (E = 463 MPa, ν = 0.46 → Λ ≈ 2.14 GPa).
+//! Velocities (eq. 16–18): the femoral point `Q_F = Q_T − D·n` (the closest point, `n`
+//! the femur's outward normal there) moves with `U = Ẋ + ω × (Q_F − X)`;
+//! `Ḋ = −U·n` (the rate of the node's distance to the moving surface) and
+//! `u_t = U − (U·n)·n`. The pressure acts on the femur along `−n` (into it):
+//! `F_cont = Σ σ·(−n)·dA` (eq. 23), which is minus the gradient of the foundation's
+//! energy `½·Σ K·D²·dA` with respect to the femur pose, so the elastic part is
+//! conservative. Moments are about the femur origin X, in the global frame.
+//! Friction (eq. 15, 21) comes from a [`FrictionStage`] that returns each node's
+//! traction; `F_μ = Σ traction·dA`.
+//!
+//! **Relaxation time τ.** The paper gives none. The default τ = 1e-4 s damps the contact
+//! mode lightly: with a contact stiffness k ≈ 40 kN/mm and M = 7.5 kg,
+//! ω = √(k/M) ≈ 2,300 rad/s and the damping ratio of a Kelvin–Voigt element
+//! `c = k·τ` is ζ = ω·τ/2 ≈ 0.12.
+//!
+//! # Detection
+//! `contact.detection`:
+//! - `height_map` (default): per-condyle height maps in the femur frame
+//!   ([`heightmap`]), evaluated by an 8-wide SIMD kernel (AVX2, chosen at run time) or
+//!   its scalar twin; where a map cannot represent the surface the exact distance is used.
+//! - `exact`: the exact mesh distance (parry3d) for every node tested — the reference.
+//!
+//! **Contact-patch coherence** (`contact.coherence`, default on): each evaluation tests
+//! only an inner band of nodes — those within `coherence_inner` of the surface when the
+//! band was built — and rebuilds the band from an outer list (within `coherence_outer`)
+//! or, rarely, from a full pass. A band stays valid while a bound on the femur's motion
+//! since it was built, `δ = ‖R − R₀‖_F·ρ₀ + ‖X − X₀‖` (ρ₀ the largest node distance from
+//! X₀), with a 5 % and 5 µm safety margin, stays below the band's width: the distance
+//! changes by at most δ, so every node that can be in contact is in the band and the
+//! contacts are exactly those of a full pass.
+//!
+//! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
+//! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
+//!
+//! # Use
+//! ```no_run
+//! use knee_sim::contact::{ContactModel, FemurState, NoFriction};
+//! let params = knee_sim::Params::default();
+//! let model = ContactModel::from_params(&params)?;
+//! let mut scratch = model.scratch();
+//! let state = model.rest_state();
+//! let r = model.evaluate(&state, &mut scratch, &mut NoFriction);
+//! println!("{} N", r.force.y);
+//! # Ok::<(), knee_sim::Error>(())
+//! ```
 
+pub mod heightmap;
+pub mod simd;
+pub mod surface;
+
+use nalgebra::{Matrix3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
-use crate::params::{check, Section};
+use crate::error::{Error, Result};
+use crate::geometry::{BearingGrid, Condyle, Implant, Mesh};
+use crate::kinematics;
+use crate::params::{check, Params, Section};
+
+pub use heightmap::{HeightMap, MapOptions};
+pub use surface::{FemurSurface, FlatFace, MeshSurface, Sphere};
+
+/// How penetrations are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Detection {
+    /// Height maps of the condyles (fast), exact distance where they cannot represent
+    /// the surface.
+    #[default]
+    HeightMap,
+    /// Exact mesh distance for every node tested (reference).
+    Exact,
+}
+
+/// Instruction set of the height-map kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Simd {
+    /// AVX2 if the CPU has it (detected at run time), else scalar.
+    #[default]
+    Auto,
+    /// The portable scalar kernel.
+    Scalar,
+}
 
 /// Contact parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -12,12 +102,36 @@ use crate::params::{check, Section};
 pub struct ContactParams {
     /// Projected grid spacing h of the tibial nodes on the XZ plane [m]. Default 0.0004.
     pub mesh_size: f64,
-    /// Kelvin–Voigt relaxation time τ [s]. Default 1e-4.
+    /// Kelvin–Voigt relaxation time τ [s]. Default 1e-4 (damping ratio ≈ 0.12 of the
+    /// contact mode, see the module docs).
     pub relaxation_time: f64,
     /// Young's modulus E of the polyethylene [Pa]. Default 463e6.
     pub youngs_modulus: f64,
     /// Poisson's ratio ν of the polyethylene [-]. Default 0.46.
     pub poisson_ratio: f64,
+    /// Penetration computation, `height_map` or `exact`. Default `height_map`.
+    pub detection: Detection,
+    /// Height-map kernel, `auto` or `scalar`. Default `auto`.
+    pub simd: Simd,
+    /// Test only a band of nodes near the last contact patch. Default true.
+    pub coherence: bool,
+    /// Width of the inner band [m]. Default 1e-4.
+    pub coherence_inner: f64,
+    /// Width of the outer list [m]. Default 1e-3.
+    pub coherence_outer: f64,
+    /// Skip 4×3 blocks of nodes outside the femur's bounding box in full passes.
+    /// Default false.
+    pub block_cull: bool,
+    /// Sample spacing of the height maps on the femoral surface [m]. Default 1e-4.
+    pub map_resolution: f64,
+    /// Smallest ray angle of the height maps, from −y toward posterior [rad].
+    /// Default −0.5236 (−30°).
+    pub map_angle_min: f64,
+    /// Largest ray angle of the height maps [rad]. Default 2.0944 (120°).
+    pub map_angle_max: f64,
+    /// Height of the maps' flexion axes above each condyle's lowest point [m].
+    /// Default 0.025.
+    pub map_axis_height: f64,
 }
 
 impl Default for ContactParams {
@@ -27,20 +141,896 @@ impl Default for ContactParams {
             relaxation_time: 1e-4,
             youngs_modulus: 463e6,
             poisson_ratio: 0.46,
+            detection: Detection::HeightMap,
+            simd: Simd::Auto,
+            coherence: true,
+            coherence_inner: 1e-4,
+            coherence_outer: 1e-3,
+            block_cull: false,
+            map_resolution: 1e-4,
+            map_angle_min: -30f64.to_radians(),
+            map_angle_max: 120f64.to_radians(),
+            map_axis_height: 0.025,
         }
     }
 }
 
 impl Section for ContactParams {
     fn validate(&self, p: &str) -> Result<()> {
-        check::in_range(&check::key(p, "mesh_size"), self.mesh_size, 5e-5, 5e-3)?;
-        check::non_negative(&check::key(p, "relaxation_time"), self.relaxation_time)?;
-        check::positive(&check::key(p, "youngs_modulus"), self.youngs_modulus)?;
+        let k = |f: &str| check::key(p, f);
+        check::in_range(&k("mesh_size"), self.mesh_size, 5e-5, 5e-3)?;
+        check::non_negative(&k("relaxation_time"), self.relaxation_time)?;
+        check::in_range(&k("relaxation_time"), self.relaxation_time, 0.0, 1.0)?;
+        check::positive(&k("youngs_modulus"), self.youngs_modulus)?;
+        check::in_range(&k("poisson_ratio"), self.poisson_ratio, 0.0, 0.499)?;
+        check::in_range(&k("coherence_inner"), self.coherence_inner, 1e-6, 0.01)?;
         check::in_range(
-            &check::key(p, "poisson_ratio"),
-            self.poisson_ratio,
-            0.0,
-            0.499,
-        )
+            &k("coherence_outer"),
+            self.coherence_outer,
+            self.coherence_inner,
+            0.05,
+        )?;
+        check::in_range(&k("map_resolution"), self.map_resolution, 1e-5, 1e-3)?;
+        check::in_range(&k("map_angle_min"), self.map_angle_min, -1.5, 1.5)?;
+        check::in_range(
+            &k("map_angle_max"),
+            self.map_angle_max,
+            self.map_angle_min + 0.1,
+            2.8,
+        )?;
+        if self.map_angle_max - self.map_angle_min > 2.8 {
+            return Err(Error::param(
+                k("map_angle_max"),
+                "the mapped angle range may span at most 2.8 rad (160°)",
+            ));
+        }
+        check::in_range(&k("map_axis_height"), self.map_axis_height, 0.002, 0.1)
     }
+}
+
+impl ContactParams {
+    /// Λ = (1 − ν)·E / ((1 + ν)(1 − 2ν)) [Pa], the foundation's constrained modulus.
+    pub fn lambda(&self) -> f64 {
+        let (e, nu) = (self.youngs_modulus, self.poisson_ratio);
+        (1.0 - nu) * e / ((1.0 + nu) * (1.0 - 2.0 * nu))
+    }
+}
+
+/// Pose and velocity of the femur (global frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FemurState {
+    /// Origin X of the femur frame [m].
+    pub position: Vector3<f64>,
+    /// Rotation femur → global.
+    pub rotation: Matrix3<f64>,
+    /// Velocity Ẋ of the origin [m/s].
+    pub velocity: Vector3<f64>,
+    /// Angular velocity ω, global components [rad/s].
+    pub omega: Vector3<f64>,
+}
+
+impl FemurState {
+    /// From the origin, the z-x-y Euler angles `q = [φ, θ, ψ]`, and their rates
+    /// (`kinematics::rotation`, ω = H·q̇).
+    pub fn from_euler(
+        x: Vector3<f64>,
+        q: Vector3<f64>,
+        xd: Vector3<f64>,
+        qd: Vector3<f64>,
+    ) -> FemurState {
+        FemurState {
+            position: x,
+            rotation: kinematics::rotation(&q),
+            velocity: xd,
+            omega: kinematics::omega_global(&q, &qd),
+        }
+    }
+
+    /// At rest at `x` with angles `q`.
+    pub fn at_rest(x: Vector3<f64>, q: Vector3<f64>) -> FemurState {
+        FemurState::from_euler(x, q, Vector3::zeros(), Vector3::zeros())
+    }
+
+    /// A global point expressed in the femur frame: `Rᵀ·(p − X)`.
+    pub fn to_femur(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation.transpose() * (p.coords - self.position))
+    }
+}
+
+/// A node in contact, after the pressure stage (global frame, SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeContact {
+    /// Index into the grid's nodes.
+    pub index: u32,
+    /// Condyle (compartment).
+    pub condyle: Condyle,
+    /// The tibial node's position Q_T [m].
+    pub position: Point3<f64>,
+    /// The closest femoral point Q_F = Q_T − D·n [m].
+    pub femur_point: Point3<f64>,
+    /// Unit normal pointing from the insert into the femur (−n_F outward) — the
+    /// direction of the contact force on the femur.
+    pub normal: Vector3<f64>,
+    /// Penetration D (≤ 0) [m].
+    pub depth: f64,
+    /// Ḋ [m/s].
+    pub depth_rate: f64,
+    /// Contact pressure σ > 0 [Pa].
+    pub pressure: f64,
+    /// Tangential relative velocity u_t of the femur over the insert [m/s].
+    pub slip_velocity: Vector3<f64>,
+    /// Node area dA [m²].
+    pub area: f64,
+    /// Friction traction on the femur [Pa] (zero until the friction stage ran).
+    pub traction: Vector3<f64>,
+}
+
+/// Resultants of one condyle (global frame, moments about the femur origin).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CondyleSummary {
+    /// Normal contact force on the femur [N].
+    pub force: Vector3<f64>,
+    /// Its moment [N·m].
+    pub moment: Vector3<f64>,
+    /// Friction force on the femur [N].
+    pub friction_force: Vector3<f64>,
+    /// Its moment [N·m].
+    pub friction_moment: Vector3<f64>,
+    /// Contact area (nodes with σ > 0) [m²].
+    pub area: f64,
+    /// Pressure-weighted centre of the contact nodes Q_T [m] (zero without contact).
+    pub centre_of_pressure: Point3<f64>,
+    /// Largest pressure [Pa].
+    pub max_pressure: f64,
+    /// Normal load Σ σ·dA [N].
+    pub load: f64,
+    /// Nodes with σ > 0.
+    pub node_count: usize,
+}
+
+/// The result of one contact evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactResult {
+    /// Per condyle, medial first.
+    pub condyles: [CondyleSummary; 2],
+    /// Total normal contact force on the femur [N].
+    pub force: Vector3<f64>,
+    /// Its moment about the femur origin [N·m].
+    pub moment: Vector3<f64>,
+    /// Total friction force [N].
+    pub friction_force: Vector3<f64>,
+    /// Its moment about the femur origin [N·m].
+    pub friction_moment: Vector3<f64>,
+    /// Nodes whose penetration was evaluated.
+    pub nodes_tested: usize,
+    /// Nodes with σ > 0.
+    pub nodes_in_contact: usize,
+}
+
+/// The friction stage: the traction [Pa] on the femur at a node in contact, given the
+/// node and its condyle's summary (force, area, max pressure already filled in). The
+/// friction work implements this; any `FnMut(&NodeContact, &CondyleSummary) ->
+/// Vector3<f64>` closure is one.
+pub trait FrictionStage {
+    /// Traction on the femur at `node` [Pa].
+    fn traction(&mut self, node: &NodeContact, condyle: &CondyleSummary) -> Vector3<f64>;
+}
+
+impl<F: FnMut(&NodeContact, &CondyleSummary) -> Vector3<f64>> FrictionStage for F {
+    fn traction(&mut self, node: &NodeContact, condyle: &CondyleSummary) -> Vector3<f64> {
+        self(node, condyle)
+    }
+}
+
+/// No friction.
+pub struct NoFriction;
+
+impl FrictionStage for NoFriction {
+    fn traction(&mut self, _: &NodeContact, _: &CondyleSummary) -> Vector3<f64> {
+        Vector3::zeros()
+    }
+}
+
+/// Counters of the detection work (cumulative over a scratch's life).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DetectionStats {
+    /// Evaluations.
+    pub evaluations: u64,
+    /// Full passes over the grid.
+    pub full_passes: u64,
+    /// Inner bands rebuilt from the outer list.
+    pub band_rebuilds: u64,
+    /// Nodes evaluated with the exact distance (fallback or exact mode).
+    pub exact_queries: u64,
+    /// Nodes evaluated in total.
+    pub nodes_tested: u64,
+}
+
+/// A list of nodes valid near a reference pose.
+#[derive(Debug, Clone, Default)]
+struct Band {
+    valid: bool,
+    nodes: Vec<u32>,
+    x0: Vector3<f64>,
+    r0: Matrix3<f64>,
+    /// Largest |Q_T − X₀| over the nodes [m].
+    reach: f64,
+    /// Node positions (f32, SoA), padded to a multiple of 8 for the SIMD kernel.
+    soa: simd::Soa,
+}
+
+/// Mutable per-simulation state of the contact: coherence lists and buffers, reused
+/// without allocation once warm. One per thread / simulation.
+#[derive(Debug, Clone, Default)]
+pub struct ContactScratch {
+    outer: Band,
+    inner: Band,
+    /// (node, D, outward normal in the femur frame) of nodes with D ≤ 0.
+    hits: Vec<(u32, f64, Vector3<f64>)>,
+    contacts: Vec<NodeContact>,
+    list: Vec<u32>,
+    next_outer: Vec<u32>,
+    next_inner: Vec<u32>,
+    depth32: Vec<f32>,
+    stats: DetectionStats,
+}
+
+impl ContactScratch {
+    /// Nodes in contact after the last evaluation (σ > 0), with pressures, velocities
+    /// and friction tractions — for wear and for `/knee/contact_pressure`.
+    pub fn contacts(&self) -> &[NodeContact] {
+        &self.contacts
+    }
+    /// Cumulative detection counters.
+    pub fn stats(&self) -> DetectionStats {
+        self.stats
+    }
+    /// Forget the coherence lists (the next evaluation does a full pass).
+    pub fn reset(&mut self) {
+        self.outer.valid = false;
+        self.inner.valid = false;
+    }
+}
+
+/// Per-condyle femoral height maps with the femur-frame z range each covers.
+#[derive(Debug, Clone)]
+struct CondyleMaps {
+    maps: [Option<HeightMap>; 2],
+}
+
+/// Grid blocks for the paper's bounding-box cull.
+#[derive(Debug, Clone)]
+struct Block {
+    min: Point3<f64>,
+    max: Point3<f64>,
+    nodes: Vec<u32>,
+}
+
+/// The static contact model: grid, stiffnesses, femoral surface and height maps. Built
+/// and validated once; [`ContactModel::evaluate`] is pure given the scratch.
+pub struct ContactModel {
+    grid: BearingGrid,
+    soa: simd::Soa,
+    stiffness: Vec<f64>,
+    surface: Box<dyn FemurSurface>,
+    maps: Option<CondyleMaps>,
+    tau: f64,
+    coherence: bool,
+    d_inner: f64,
+    d_outer: f64,
+    blocks: Option<Vec<Block>>,
+    kernel: simd::Kernel,
+    /// Largest penetration anyone could want resolved [m] (exact queries' max_dist).
+    max_depth: f64,
+    rest: FemurState,
+}
+
+impl std::fmt::Debug for ContactModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ContactModel")
+            .field("nodes", &self.grid.nodes.len())
+            .field("spacing", &self.grid.spacing)
+            .field("height_maps", &self.maps.is_some())
+            .field("coherence", &self.coherence)
+            .field("kernel", &self.kernel)
+            .finish()
+    }
+}
+
+/// Tolerance added to the coherence bounds for the difference between the map's and the
+/// exact distance and for f32 rounding [m].
+const BAND_SLACK: f64 = 5e-6;
+/// Relative safety on the motion bound (the map's distance is Lipschitz with a constant
+/// slightly above 1).
+const BAND_LIPSCHITZ: f64 = 1.05;
+
+impl ContactModel {
+    /// Build everything the parameters describe: the implant (built-in or STL), the
+    /// grid at `contact.mesh_size`, the femoral surface and its height maps.
+    pub fn from_params(p: &Params) -> Result<ContactModel> {
+        let implant = Implant::from_params(p)?;
+        Self::from_implant(&implant, &p.contact, p.geometry.knot_spacing)
+    }
+
+    /// Build from an implant.
+    pub fn from_implant(
+        implant: &Implant,
+        c: &ContactParams,
+        knot_spacing: f64,
+    ) -> Result<ContactModel> {
+        let grid = implant.bearing_grid(c.mesh_size, knot_spacing)?;
+        let surface = MeshSurface::new(&implant.femur).ok_or_else(|| Error::Geometry {
+            path: implant.reports[0].source.clone(),
+            message: "the femoral surface has no facets".into(),
+        })?;
+        let maps = match c.detection {
+            Detection::Exact => None,
+            Detection::HeightMap => Some(build_maps(&implant.femur, implant.medial_positive_z, c)?),
+        };
+        let mut m = Self::new(grid, Box::new(surface), maps, c)?;
+        m.rest = m.find_rest_state();
+        Ok(m)
+    }
+
+    /// Build from a grid and any femoral surface (tests: spheres, flat faces), with
+    /// optional height maps (medial, lateral) and the contact parameters.
+    pub fn with_surface(
+        grid: BearingGrid,
+        surface: Box<dyn FemurSurface>,
+        maps: Option<[Option<HeightMap>; 2]>,
+        c: &ContactParams,
+    ) -> Result<ContactModel> {
+        Self::new(grid, surface, maps.map(|maps| CondyleMaps { maps }), c)
+    }
+
+    fn new(
+        grid: BearingGrid,
+        surface: Box<dyn FemurSurface>,
+        maps: Option<CondyleMaps>,
+        c: &ContactParams,
+    ) -> Result<ContactModel> {
+        c.validate("contact")?;
+        let lambda = c.lambda();
+        let stiffness: Vec<f64> = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
+        let soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
+        let blocks = c.block_cull.then(|| make_blocks(&grid));
+        let max_thickness = grid.nodes.iter().map(|n| n.thickness).fold(0.0, f64::max);
+        let kernel = match c.simd {
+            Simd::Auto => simd::Kernel::detect(),
+            Simd::Scalar => simd::Kernel::Scalar,
+        };
+        Ok(ContactModel {
+            rest: FemurState::at_rest(Vector3::zeros(), Vector3::zeros()),
+            grid,
+            soa,
+            stiffness,
+            surface,
+            maps,
+            tau: c.relaxation_time,
+            coherence: c.coherence,
+            d_inner: c.coherence_inner,
+            d_outer: c.coherence_outer,
+            blocks,
+            kernel,
+            max_depth: max_thickness.max(0.005),
+        })
+    }
+
+    /// A fresh scratch for this model.
+    pub fn scratch(&self) -> ContactScratch {
+        ContactScratch::default()
+    }
+
+    /// The tibial node grid.
+    pub fn grid(&self) -> &BearingGrid {
+        &self.grid
+    }
+
+    /// The femoral surface (exact distance).
+    pub fn surface(&self) -> &dyn FemurSurface {
+        self.surface.as_ref()
+    }
+
+    /// The height maps (medial, lateral), if detection uses them.
+    pub fn height_maps(&self) -> Option<[Option<&HeightMap>; 2]> {
+        self.maps
+            .as_ref()
+            .map(|m| [m.maps[0].as_ref(), m.maps[1].as_ref()])
+    }
+
+    /// The kernel the height maps run on.
+    pub fn kernel(&self) -> simd::Kernel {
+        self.kernel
+    }
+
+    /// Foundation stiffness K = Λ/Ξ of node `i` [Pa/m].
+    pub fn stiffness(&self, i: usize) -> f64 {
+        self.stiffness[i]
+    }
+
+    /// The natural initial state: knee extended (φ = θ = ψ = 0), at rest, femur resting
+    /// on the insert (first touch, zero force) at the (X, Z) where the resting height is
+    /// lowest — the bottom of the dishes.
+    pub fn rest_state(&self) -> FemurState {
+        self.rest
+    }
+
+    /// Penetration of node `i` by the exact distance at `state` [m] (None if farther than
+    /// `max_dist`), with the femur's outward normal (femur frame).
+    pub fn exact_depth(
+        &self,
+        i: usize,
+        state: &FemurState,
+        max_dist: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let p = state.to_femur(&self.grid.nodes[i].position);
+        self.surface.signed_distance(&p, max_dist)
+    }
+
+    /// Penetration of node `i` from the height maps (None where they cannot represent
+    /// the surface or detection is exact).
+    pub fn map_depth(&self, i: usize, state: &FemurState) -> Option<(f64, Vector3<f64>)> {
+        let maps = self.maps.as_ref()?;
+        let n = &self.grid.nodes[i];
+        let map = maps.maps[n.condyle.index()].as_ref()?;
+        map.query(&state.to_femur(&n.position))
+    }
+
+    /// Penetration of node `i` as the detection computes it (map, else exact), or None if
+    /// it is farther than `max_dist`.
+    pub fn depth(
+        &self,
+        i: usize,
+        state: &FemurState,
+        max_dist: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        if let Some(h) = self.map_depth(i, state) {
+            return (h.0 <= max_dist).then_some(h);
+        }
+        let p = state.to_femur(&self.grid.nodes[i].position);
+        if self.surface.distance_lower_bound(&p) > max_dist {
+            return None;
+        }
+        self.surface.signed_distance(&p, max_dist)
+    }
+
+    /// One contact evaluation: detect → pressures → friction → resultants.
+    pub fn evaluate(
+        &self,
+        state: &FemurState,
+        scratch: &mut ContactScratch,
+        friction: &mut dyn FrictionStage,
+    ) -> ContactResult {
+        let tested = self.detect(state, scratch);
+        let mut res = self.pressures(state, scratch);
+        self.friction(scratch, &res, friction);
+        self.resultants(state, scratch, &mut res);
+        res.nodes_tested = tested;
+        res
+    }
+
+    /// Stage 1: the nodes with D ≤ 0 (into the scratch). Returns the number of nodes
+    /// tested.
+    pub fn detect(&self, state: &FemurState, s: &mut ContactScratch) -> usize {
+        s.stats.evaluations += 1;
+        s.hits.clear();
+        let x = state.position;
+        let r = state.rotation;
+        let inner_ok =
+            self.coherence && s.inner.valid && self.band_holds(&s.inner, &x, &r, self.d_inner);
+        let outer_ok =
+            self.coherence && s.outer.valid && self.band_holds(&s.outer, &x, &r, self.d_outer);
+        let tested;
+        if inner_ok {
+            let inner = std::mem::take(&mut s.inner);
+            tested = inner.nodes.len();
+            self.scan(state, &inner.nodes, &inner.soa, 0.0, None, None, s);
+            s.inner = inner;
+        } else if outer_ok {
+            s.stats.band_rebuilds += 1;
+            let outer = std::mem::take(&mut s.outer);
+            tested = outer.nodes.len();
+            let mut next = std::mem::take(&mut s.next_inner);
+            next.clear();
+            self.scan(
+                state,
+                &outer.nodes,
+                &outer.soa,
+                self.d_inner,
+                None,
+                Some(&mut next),
+                s,
+            );
+            s.outer = outer;
+            self.set_band(&mut s.inner, next, state);
+            s.next_inner = Vec::new();
+        } else {
+            s.stats.full_passes += 1;
+            let mut list = std::mem::take(&mut s.list);
+            list.clear();
+            match &self.blocks {
+                Some(blocks) => self.culled_nodes(state, blocks, &mut list),
+                None => list.extend(0..self.grid.nodes.len() as u32),
+            }
+            tested = list.len();
+            if self.coherence {
+                let mut no = std::mem::take(&mut s.next_outer);
+                let mut ni = std::mem::take(&mut s.next_inner);
+                no.clear();
+                ni.clear();
+                let soa = self.soa.gather(&list);
+                self.scan(
+                    state,
+                    &list,
+                    &soa,
+                    self.d_outer,
+                    Some(&mut no),
+                    Some(&mut ni),
+                    s,
+                );
+                self.set_band(&mut s.outer, no, state);
+                self.set_band(&mut s.inner, ni, state);
+            } else {
+                let soa = self.soa.gather(&list);
+                self.scan(state, &list, &soa, 0.0, None, None, s);
+            }
+            s.list = list;
+        }
+        s.stats.nodes_tested += tested as u64;
+        tested
+    }
+
+    fn band_holds(&self, b: &Band, x: &Vector3<f64>, r: &Matrix3<f64>, width: f64) -> bool {
+        let delta = (r - b.r0).norm() * b.reach + (x - b.x0).norm();
+        BAND_LIPSCHITZ * delta + BAND_SLACK < width
+    }
+
+    fn set_band(&self, b: &mut Band, nodes: Vec<u32>, state: &FemurState) {
+        let x0 = state.position;
+        let reach = nodes
+            .iter()
+            .map(|&i| (self.grid.nodes[i as usize].position.coords - x0).norm())
+            .fold(0.0, f64::max);
+        b.soa = self.soa.gather(&nodes);
+        b.nodes = nodes;
+        b.x0 = x0;
+        b.r0 = state.rotation;
+        b.reach = reach;
+        b.valid = true;
+    }
+
+    /// Evaluate D for `nodes`; push nodes with D ≤ `threshold` into `into_outer` (if
+    /// given, with the outer width) / `into_inner`, and hits (D ≤ 0) into the scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn scan(
+        &self,
+        state: &FemurState,
+        nodes: &[u32],
+        soa: &simd::Soa,
+        threshold: f64,
+        mut into_outer: Option<&mut Vec<u32>>,
+        mut into_inner: Option<&mut Vec<u32>>,
+        s: &mut ContactScratch,
+    ) {
+        let d_outer = self.d_outer;
+        let d_inner = self.d_inner;
+        let mut record =
+            |i: u32, d: f64, hits: &mut Vec<(u32, f64, Vector3<f64>)>, n: Option<Vector3<f64>>| {
+                if let Some(o) = into_outer.as_deref_mut() {
+                    if d <= d_outer {
+                        o.push(i);
+                    }
+                }
+                if let Some(inn) = into_inner.as_deref_mut() {
+                    if d <= d_inner {
+                        inn.push(i);
+                    }
+                }
+                if d <= 0.0 {
+                    if let Some(n) = n {
+                        hits.push((i, d, n));
+                    }
+                }
+            };
+        match &self.maps {
+            Some(maps) => {
+                // fast path: the kernel's f32 depths, refined in f64 near contact
+                let mut depth = std::mem::take(&mut s.depth32);
+                self.kernel
+                    .depths(maps, &self.grid, nodes, soa, state, &mut depth);
+                for (k, &i) in nodes.iter().enumerate() {
+                    let d32 = depth[k];
+                    if d32.is_nan() {
+                        // the map cannot say: exact distance
+                        s.stats.exact_queries += 1;
+                        if let Some((d, n)) = self.exact_for(i, state, threshold) {
+                            record(i, d, &mut s.hits, Some(n));
+                        }
+                    } else if (d32 as f64) <= threshold + 1e-7 {
+                        let node = &self.grid.nodes[i as usize];
+                        let map = maps.maps[node.condyle.index()].as_ref();
+                        let p = state.to_femur(&node.position);
+                        match map.and_then(|m| m.query(&p)) {
+                            Some((d, n)) => record(i, d, &mut s.hits, Some(n)),
+                            None => {
+                                s.stats.exact_queries += 1;
+                                if let Some((d, n)) = self.exact_for(i, state, threshold) {
+                                    record(i, d, &mut s.hits, Some(n));
+                                }
+                            }
+                        }
+                    }
+                }
+                s.depth32 = depth;
+            }
+            None => {
+                for &i in nodes {
+                    s.stats.exact_queries += 1;
+                    if let Some((d, n)) = self.exact_for(i, state, threshold) {
+                        record(i, d, &mut s.hits, Some(n));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Exact signed distance of node `i` if it may be within `threshold` (else None).
+    fn exact_for(&self, i: u32, state: &FemurState, threshold: f64) -> Option<(f64, Vector3<f64>)> {
+        let p = state.to_femur(&self.grid.nodes[i as usize].position);
+        if self.surface.distance_lower_bound(&p) > threshold + BAND_SLACK {
+            return None;
+        }
+        let (d, n) = self
+            .surface
+            .signed_distance(&p, threshold.max(0.0) + self.max_depth)?;
+        (d <= threshold).then_some((d, n))
+    }
+
+    fn culled_nodes(&self, state: &FemurState, blocks: &[Block], out: &mut Vec<u32>) {
+        // the femur's bounding box in the global frame, enlarged by the outer width
+        let b = self.surface.bounds();
+        let mut lo = Vector3::repeat(f64::MAX);
+        let mut hi = Vector3::repeat(f64::MIN);
+        for k in 0..8 {
+            let c = Vector3::new(
+                if k & 1 == 0 { b.min.x } else { b.max.x },
+                if k & 2 == 0 { b.min.y } else { b.max.y },
+                if k & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            let g = state.position + state.rotation * c;
+            lo = lo.inf(&g);
+            hi = hi.sup(&g);
+        }
+        let m = self.d_outer + BAND_SLACK;
+        lo -= Vector3::repeat(m);
+        hi += Vector3::repeat(m);
+        for bl in blocks {
+            if bl.max.x >= lo.x
+                && bl.min.x <= hi.x
+                && bl.max.y >= lo.y
+                && bl.min.y <= hi.y
+                && bl.max.z >= lo.z
+                && bl.min.z <= hi.z
+            {
+                out.extend_from_slice(&bl.nodes);
+            }
+        }
+    }
+
+    /// Stage 2: pressures, velocities and the per-condyle summaries before friction.
+    pub fn pressures(&self, state: &FemurState, s: &mut ContactScratch) -> ContactResult {
+        s.contacts.clear();
+        let mut res = ContactResult::default();
+        let r = state.rotation;
+        let x = Point3::from(state.position);
+        let mut cop = [Vector3::zeros(); 2];
+        for &(i, d, nf) in &s.hits {
+            let node = &self.grid.nodes[i as usize];
+            let n_out = r * nf;
+            let qf = node.position - n_out * d;
+            let u = kinematics::point_velocity(
+                &state.position,
+                &state.velocity,
+                &state.omega,
+                &qf.coords,
+            );
+            let (un, ut) = kinematics::split_velocity(&u, &n_out);
+            let ddot = -un;
+            let k = self.stiffness[i as usize];
+            let sigma = -k * d - k * self.tau * ddot;
+            if sigma <= 0.0 {
+                continue;
+            }
+            let c = node.condyle.index();
+            let normal = -n_out;
+            let f = normal * (sigma * node.area);
+            let cs = &mut res.condyles[c];
+            cs.force += f;
+            cs.moment += (qf - x).cross(&f);
+            cs.area += node.area;
+            cs.load += sigma * node.area;
+            cs.max_pressure = cs.max_pressure.max(sigma);
+            cs.node_count += 1;
+            cop[c] += node.position.coords * (sigma * node.area);
+            s.contacts.push(NodeContact {
+                index: i,
+                condyle: node.condyle,
+                position: node.position,
+                femur_point: qf,
+                normal,
+                depth: d,
+                depth_rate: ddot,
+                pressure: sigma,
+                slip_velocity: ut,
+                area: node.area,
+                traction: Vector3::zeros(),
+            });
+        }
+        for (cs, cp) in res.condyles.iter_mut().zip(cop) {
+            if cs.load > 0.0 {
+                cs.centre_of_pressure = Point3::from(cp / cs.load);
+            }
+        }
+        res.nodes_in_contact = s.contacts.len();
+        res
+    }
+
+    /// Stage 3: the friction stage's traction at every node in contact.
+    pub fn friction(
+        &self,
+        s: &mut ContactScratch,
+        res: &ContactResult,
+        stage: &mut dyn FrictionStage,
+    ) {
+        for c in &mut s.contacts {
+            let summary = &res.condyles[c.condyle.index()];
+            c.traction = stage.traction(c, summary);
+        }
+    }
+
+    /// Stage 4: friction resultants per condyle (F_μ = Σ traction·dA, eq. 21, moments at
+    /// Q_F about the femur origin) and the totals.
+    pub fn resultants(&self, state: &FemurState, s: &ContactScratch, res: &mut ContactResult) {
+        let x = Point3::from(state.position);
+        for cs in &mut res.condyles {
+            cs.friction_force = Vector3::zeros();
+            cs.friction_moment = Vector3::zeros();
+        }
+        for c in &s.contacts {
+            let f = c.traction * c.area;
+            let cs = &mut res.condyles[c.condyle.index()];
+            cs.friction_force += f;
+            cs.friction_moment += (c.femur_point - x).cross(&f);
+        }
+        let [a, b] = &res.condyles;
+        res.force = a.force + b.force;
+        res.moment = a.moment + b.moment;
+        res.friction_force = a.friction_force + b.friction_force;
+        res.friction_moment = a.friction_moment + b.friction_moment;
+    }
+
+    /// The resting pose at φ = θ = ψ = 0: for a femur origin at (X, ·, Z), the height of
+    /// first touch under a vertical approach is `Y*(X, Z) = max over nodes of
+    /// (Y_node − b(x_node − X, z_node − Z))`, with `b` the femoral surface's lower
+    /// envelope (sampled every 0.25 mm, bilinear); (X, Z) minimise Y* by a pattern search.
+    fn find_rest_state(&self) -> FemurState {
+        let b = self.surface.bounds();
+        let h = 2.5e-4;
+        let nx = ((b.max.x - b.min.x) / h).ceil() as usize + 2;
+        let nz = ((b.max.z - b.min.z) / h).ceil() as usize + 2;
+        let mut env = vec![f64::NAN; nx * nz];
+        for i in 0..nx {
+            for j in 0..nz {
+                let (x, z) = (b.min.x + i as f64 * h, b.min.z + j as f64 * h);
+                if let Some(y) = self.surface.lower_envelope(x, z) {
+                    env[i * nz + j] = y;
+                }
+            }
+        }
+        let ystar = |xo: f64, zo: f64| -> f64 {
+            let mut best = f64::NEG_INFINITY;
+            for n in &self.grid.nodes {
+                let fx = (n.position.x - xo - b.min.x) / h;
+                let fz = (n.position.z - zo - b.min.z) / h;
+                if !(fx >= 0.0 && fz >= 0.0 && fx < (nx - 1) as f64 && fz < (nz - 1) as f64) {
+                    continue;
+                }
+                let (i, j) = (fx as usize, fz as usize);
+                let (a, c) = (fx - i as f64, fz - j as f64);
+                let k = i * nz + j;
+                let e = (1.0 - a) * ((1.0 - c) * env[k] + c * env[k + 1])
+                    + a * ((1.0 - c) * env[k + nz] + c * env[k + nz + 1]);
+                if e.is_finite() {
+                    best = best.max(n.position.y - e);
+                }
+            }
+            best
+        };
+        let (mut xo, mut zo) = (0.0, 0.0);
+        let mut y = ystar(xo, zo);
+        if !y.is_finite() {
+            return FemurState::at_rest(Vector3::zeros(), Vector3::zeros());
+        }
+        let mut step = 2e-3;
+        while step > 1e-7 {
+            let mut moved = false;
+            for (dx, dz) in [(step, 0.0), (-step, 0.0), (0.0, step), (0.0, -step)] {
+                let yn = ystar(xo + dx, zo + dz);
+                if yn < y - 1e-12 {
+                    y = yn;
+                    xo += dx;
+                    zo += dz;
+                    moved = true;
+                    break;
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        FemurState::at_rest(Vector3::new(xo, y, zo), Vector3::zeros())
+    }
+}
+
+/// Build the two condyles' height maps of a femoral mesh.
+fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Result<CondyleMaps> {
+    let b = femur.bounds().ok_or_else(|| Error::Geometry {
+        path: "femur".into(),
+        message: "empty femoral surface".into(),
+    })?;
+    let z_split = 0.5 * (b.min.z + b.max.z);
+    let opt = MapOptions {
+        resolution: c.map_resolution,
+        angle_min: c.map_angle_min,
+        angle_max: c.map_angle_max,
+        axis_height: c.map_axis_height,
+    };
+    let mut maps: [Option<HeightMap>; 2] = [None, None];
+    for cond in Condyle::BOTH {
+        let positive = (cond == Condyle::Medial) == medial_positive_z;
+        let on_side = |z: f64| if positive { z >= z_split } else { z < z_split };
+        let mut low: Option<Point3<f64>> = None;
+        let (mut zl, mut zh) = (f64::MAX, f64::MIN);
+        for v in &femur.vertices {
+            if !on_side(v.z) {
+                continue;
+            }
+            zl = zl.min(v.z);
+            zh = zh.max(v.z);
+            if low.is_none_or(|l| v.y < l.y) {
+                low = Some(*v);
+            }
+        }
+        let Some(low) = low else { continue };
+        let m = 5.0 * c.map_resolution;
+        let (zl, zh) = if positive {
+            ((zl - m).max(z_split), zh + m)
+        } else {
+            (zl - m, (zh + m).min(z_split))
+        };
+        maps[cond.index()] =
+            HeightMap::build(femur, (zl, zh), (low.x, low.y + c.map_axis_height), &opt);
+    }
+    Ok(CondyleMaps { maps })
+}
+
+fn make_blocks(grid: &BearingGrid) -> Vec<Block> {
+    use std::collections::BTreeMap;
+    let mut map: BTreeMap<(u8, i32, i32), Vec<u32>> = BTreeMap::new();
+    for (k, n) in grid.nodes.iter().enumerate() {
+        let key = (n.condyle as u8, n.ij.0.div_euclid(4), n.ij.1.div_euclid(3));
+        map.entry(key).or_default().push(k as u32);
+    }
+    map.into_values()
+        .map(|nodes| {
+            let mut min = Point3::from(Vector3::repeat(f64::MAX));
+            let mut max = Point3::from(Vector3::repeat(f64::MIN));
+            for &i in &nodes {
+                let p = grid.nodes[i as usize].position;
+                min = Point3::from(min.coords.inf(&p.coords));
+                max = Point3::from(max.coords.sup(&p.coords));
+            }
+            Block { min, max, nodes }
+        })
+        .collect()
 }

@@ -120,7 +120,7 @@ pub struct InsertDims {
     pub notch_width: f64,
     /// Depth of the posterior notch [m]. Default 0.010.
     pub notch_depth: f64,
-    /// Blend length of the smooth minimum that forms the eminence [m]. Default 0.001.
+    /// Blend length of the smooth minimum that forms the eminence [m]. Default 0.0005.
     pub eminence_blend: f64,
 }
 
@@ -137,7 +137,7 @@ impl Default for InsertDims {
             max_height: 0.0154,
             notch_width: 0.016,
             notch_depth: 0.010,
-            eminence_blend: 0.001,
+            eminence_blend: 0.0005,
         }
     }
 }

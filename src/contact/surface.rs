@@ -1,0 +1,229 @@
+//! The femoral (master) surface as a signed-distance function in the femur frame: the
+//! exact triangle-mesh distance (parry3d, the reference and the fallback of the height
+//! maps) and analytic shapes for validation.
+//!
+//! Sign convention (eq. 24): `D > 0` outside the femoral component (no contact),
+//! `D ≤ 0` on or inside it (contact). The normal returned with `D` is the femoral
+//! surface's outward unit normal at the closest point, so the closest point is
+//! `p − D·n` and `∇D = n`.
+
+use nalgebra::{Point3, Vector3};
+use parry3d_f64::query::{PointQuery, PointQueryWithLocation};
+use parry3d_f64::shape::TriMesh;
+
+use crate::geometry::{Bounds, Mesh};
+
+/// A femoral surface as a signed distance in the femur frame.
+pub trait FemurSurface: Send + Sync {
+    /// Signed distance `D` [m] from `p` (femur frame) to the surface and the outward unit
+    /// normal at the closest point (femur frame). `None` if `D > max_dist`; points
+    /// deeper than `max_dist` inside may also give `None`, so callers pass a `max_dist`
+    /// larger than any possible penetration.
+    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)>;
+
+    /// A cheap lower bound of `|D|` at `p` [m] (0 if unknown), for culling.
+    fn distance_lower_bound(&self, _p: &Point3<f64>) -> f64 {
+        0.0
+    }
+
+    /// Bounding box of the surface, femur frame.
+    fn bounds(&self) -> Bounds;
+
+    /// The lowest surface point's y above (x, z) of the femur frame [m] (the lower
+    /// envelope seen from below), if the surface is there.
+    fn lower_envelope(&self, x: f64, z: f64) -> Option<f64>;
+}
+
+/// The exact distance to a triangle mesh (parry3d `TriMesh` with oriented pseudo-normals
+/// and merged vertices; `project_local_point_and_get_location`). A coarse grid of
+/// distance lower bounds culls points far from the mesh without a BVH query.
+pub struct MeshSurface {
+    mesh: TriMesh,
+    bounds: Bounds,
+    lb: LowerBoundGrid,
+}
+
+impl MeshSurface {
+    /// From an outward-wound mesh in the femur frame [m]; `None` if it has no facets.
+    pub fn new(mesh: &Mesh) -> Option<MeshSurface> {
+        let tm = mesh.to_parry()?;
+        let bounds = mesh.bounds()?;
+        let lb = LowerBoundGrid::build(&tm, &bounds, 0.002, 0.005);
+        Some(MeshSurface {
+            mesh: tm,
+            bounds,
+            lb,
+        })
+    }
+
+    /// The parry mesh.
+    pub fn trimesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+}
+
+fn na_p(p: &Point3<f64>) -> parry3d_f64::na::Point3<f64> {
+    parry3d_f64::na::Point3::new(p.x, p.y, p.z)
+}
+
+impl FemurSurface for MeshSurface {
+    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
+        let q = na_p(p);
+        let (proj, (tri, _loc)) = self
+            .mesh
+            .project_local_point_and_get_location_with_max_dist(&q, false, max_dist.abs())?;
+        let diff = q - proj.point;
+        let dist = diff.norm();
+        let d = if proj.is_inside { -dist } else { dist };
+        let n = if dist > 1e-12 {
+            let v = diff / d;
+            Vector3::new(v.x, v.y, v.z)
+        } else {
+            let t = self.mesh.triangle(tri);
+            let sn = (t.b - t.a).cross(&(t.c - t.a));
+            let v = sn / sn.norm();
+            Vector3::new(v.x, v.y, v.z)
+        };
+        Some((d, n))
+    }
+
+    fn distance_lower_bound(&self, p: &Point3<f64>) -> f64 {
+        self.lb.lower_bound(p)
+    }
+
+    fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    fn lower_envelope(&self, x: f64, z: f64) -> Option<f64> {
+        let y0 = self.bounds.min.y - 0.01;
+        let ray = parry3d_f64::query::Ray::new(
+            parry3d_f64::na::Point3::new(x, y0, z),
+            parry3d_f64::na::Vector3::new(0.0, 1.0, 0.0),
+        );
+        let t = parry3d_f64::query::RayCast::cast_local_ray(&self.mesh, &ray, 1.0, false)?;
+        Some(y0 + t)
+    }
+}
+
+/// Lower bounds of the unsigned distance to a mesh on a coarse voxel grid: each voxel
+/// holds `dist(centre) − half diagonal`, a lower bound for every point inside it (the
+/// distance is 1-Lipschitz); outside the grid the distance to the grid box is a bound.
+struct LowerBoundGrid {
+    origin: Point3<f64>,
+    cell: f64,
+    n: [usize; 3],
+    lb: Vec<f32>,
+    outer: Bounds,
+}
+
+impl LowerBoundGrid {
+    fn build(tm: &TriMesh, b: &Bounds, cell: f64, margin: f64) -> LowerBoundGrid {
+        let origin = b.min - Vector3::repeat(margin);
+        let ext = b.extent() + Vector3::repeat(2.0 * margin);
+        let n = [
+            (ext.x / cell).ceil() as usize,
+            (ext.y / cell).ceil() as usize,
+            (ext.z / cell).ceil() as usize,
+        ];
+        let half_diag = 0.5 * cell * 3f64.sqrt();
+        let mut lb = Vec::with_capacity(n[0] * n[1] * n[2]);
+        for i in 0..n[0] {
+            for j in 0..n[1] {
+                for k in 0..n[2] {
+                    let c = origin
+                        + Vector3::new(
+                            (i as f64 + 0.5) * cell,
+                            (j as f64 + 0.5) * cell,
+                            (k as f64 + 0.5) * cell,
+                        );
+                    let d = tm.distance_to_local_point(&na_p(&c), false);
+                    // f32 rounding downward keeps it a lower bound
+                    lb.push(((d - half_diag).max(0.0) as f32) * 0.999_99);
+                }
+            }
+        }
+        let outer = Bounds {
+            min: origin,
+            max: origin + Vector3::new(n[0] as f64 * cell, n[1] as f64 * cell, n[2] as f64 * cell),
+        };
+        LowerBoundGrid {
+            origin,
+            cell,
+            n,
+            lb,
+            outer,
+        }
+    }
+
+    fn lower_bound(&self, p: &Point3<f64>) -> f64 {
+        let d = self.outer.distance(p);
+        if d > 0.0 {
+            // outside the grid: the mesh lies at least `margin` inside the box
+            return d;
+        }
+        let f = (p - self.origin) / self.cell;
+        let idx = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+        let (i, j, k) = (
+            idx(f.x, self.n[0]),
+            idx(f.y, self.n[1]),
+            idx(f.z, self.n[2]),
+        );
+        self.lb[(i * self.n[1] + j) * self.n[2] + k] as f64
+    }
+}
+
+/// A rigid sphere (centre in the femur frame, radius) — the analytic check of SPEC §3.
+#[derive(Debug, Clone, Copy)]
+pub struct Sphere {
+    /// Centre, femur frame [m].
+    pub centre: Point3<f64>,
+    /// Radius [m].
+    pub radius: f64,
+}
+
+impl FemurSurface for Sphere {
+    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
+        let v = p - self.centre;
+        let l = v.norm();
+        let d = l - self.radius;
+        if d > max_dist || l == 0.0 {
+            return None;
+        }
+        Some((d, v / l))
+    }
+    fn bounds(&self) -> Bounds {
+        Bounds {
+            min: self.centre - Vector3::repeat(self.radius),
+            max: self.centre + Vector3::repeat(self.radius),
+        }
+    }
+    fn lower_envelope(&self, x: f64, z: f64) -> Option<f64> {
+        let q = self.radius.powi(2) - (x - self.centre.x).powi(2) - (z - self.centre.z).powi(2);
+        (q >= 0.0).then(|| self.centre.y - q.sqrt())
+    }
+}
+
+/// A flat face: the femur occupies `y ≥ y0` of its frame (a half-space whose face looks
+/// down) — for the uniform-pressure check.
+#[derive(Debug, Clone, Copy)]
+pub struct FlatFace {
+    /// Height of the face in the femur frame [m].
+    pub y0: f64,
+}
+
+impl FemurSurface for FlatFace {
+    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
+        let d = self.y0 - p.y;
+        (d <= max_dist).then_some((d, -Vector3::y()))
+    }
+    fn bounds(&self) -> Bounds {
+        Bounds {
+            min: Point3::new(-0.05, self.y0, -0.05),
+            max: Point3::new(0.05, self.y0 + 0.05, 0.05),
+        }
+    }
+    fn lower_envelope(&self, _x: f64, _z: f64) -> Option<f64> {
+        Some(self.y0)
+    }
+}
