@@ -28,13 +28,15 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::contact::{CondyleSummary, ContactModel, ContactScratch, FemurState, NodeContact};
 use crate::dynamics::{self, Accelerations, Flexion, Wrench};
 use crate::error::{Error, Result};
 use crate::friction::Friction;
+use crate::geometry::Condyle;
 use crate::integrator::{ErrorWeights, OdeSystem, Rkf45, StepReport, StepStats};
 use crate::kinematics;
 use crate::ligament::{LigamentSet, StrandState};
-use crate::wear::{NodeAccumulator, WearNode};
+use crate::wear::{Compartment, NodeAccumulator, WearNode};
 use crate::Params;
 
 /// Dimension of the state vector.
@@ -376,6 +378,131 @@ pub fn evaluate(
     Ok(())
 }
 
+/// The elastic-foundation contact of [`crate::contact`] as the simulation's contact
+/// stage, with the friction law as its friction stage.
+///
+/// Montes-Seguedo's law (C1) needs per condyle the maximum pressure, the
+/// sliding-to-rolling ratio and the entrainment speed (paper §3). They are computed once
+/// per condyle and evaluation: the femoral surface speed at the contact
+/// `v_F = |ω_Z|·r` (r the distance from the femur origin to the condyle's centre of
+/// pressure: the functional flexion radius), the speed of the contact point over the
+/// tibia `v_T = |Ẋ_X + ω_Y·z_c|` (AP velocity plus IE rotation times the centre's
+/// distance z_c from the tibial axis), `v_m = (v_F + v_T)/2` and
+/// `SRR = |v_F − v_T|/v_m`.
+pub struct EfContact {
+    /// The static contact model.
+    pub model: ContactModel,
+    scratch: ContactScratch,
+    pose: Option<FemurKinematics>,
+}
+
+impl EfContact {
+    /// Build the contact model the parameters describe.
+    pub fn from_params(p: &Params) -> Result<EfContact> {
+        let model = ContactModel::from_params(p)?;
+        let scratch = model.scratch();
+        Ok(EfContact {
+            model,
+            scratch,
+            pose: None,
+        })
+    }
+}
+
+fn femur_state(pose: &FemurKinematics) -> FemurState {
+    FemurState {
+        position: pose.x,
+        rotation: pose.r,
+        velocity: pose.xd,
+        omega: pose.omega,
+    }
+}
+
+/// Sliding-to-rolling ratio and entrainment speed [m/s] of a condyle (see [`EfContact`]).
+fn rolling(pose: &FemurKinematics, c: &CondyleSummary) -> (f64, f64) {
+    let cop = c.centre_of_pressure.coords;
+    let r = (cop - pose.x).norm();
+    let v_f = pose.omega.z.abs() * r;
+    let v_t = (pose.xd.x + pose.omega.y * cop.z).abs();
+    let v_m = 0.5 * (v_f + v_t);
+    let srr = if v_m > 0.0 {
+        (v_f - v_t).abs() / v_m
+    } else {
+        0.0
+    };
+    (srr, v_m)
+}
+
+impl ContactStage for EfContact {
+    fn evaluate(
+        &mut self,
+        pose: &FemurKinematics,
+        friction: &Friction,
+        out: &mut [CondyleResult; 2],
+    ) -> Result<()> {
+        let state = femur_state(pose);
+        let mut ctx: [Option<crate::friction::FrictionContext>; 2] = [None, None];
+        let mut stage = |n: &NodeContact, c: &CondyleSummary| {
+            let i = n.condyle.index();
+            let cx = *ctx[i].get_or_insert_with(|| {
+                let (srr, v_m) = rolling(pose, c);
+                friction.context(c.max_pressure, srr, v_m)
+            });
+            friction.traction(&n.slip_velocity, n.pressure, &cx)
+        };
+        let res = self.model.evaluate(&state, &mut self.scratch, &mut stage);
+        self.pose = Some(*pose);
+        for (o, c) in out.iter_mut().zip(&res.condyles) {
+            *o = CondyleResult {
+                force: c.force,
+                moment: c.moment,
+                friction_force: c.friction_force,
+                friction_moment: c.friction_moment,
+                area: c.area,
+                max_pressure: c.max_pressure,
+                centre_of_pressure: c.centre_of_pressure.coords,
+                nodes: c.node_count,
+                max_depth: 0.0,
+            };
+        }
+        for n in self.scratch.contacts() {
+            let o = &mut out[n.condyle.index()];
+            o.max_depth = o.max_depth.max(-n.depth);
+        }
+        Ok(())
+    }
+
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactNode)) {
+        for n in self.scratch.contacts() {
+            f(&ContactNode {
+                index: n.index as usize,
+                position: n.position.coords,
+                pressure: n.pressure,
+                slip: n.slip_velocity,
+                friction: n.traction.norm() * n.area,
+                condyle: n.condyle.index() as u8,
+            });
+        }
+    }
+
+    fn wear_nodes(&self) -> Vec<WearNode> {
+        self.model
+            .grid()
+            .nodes
+            .iter()
+            .map(|n| WearNode {
+                position: n.position.coords,
+                area: n.area,
+                thickness: n.thickness,
+                compartment: match n.condyle {
+                    Condyle::Medial => Compartment::Medial,
+                    Condyle::Lateral => Compartment::Lateral,
+                },
+            })
+            .collect()
+    }
+}
+
 /// Consecutive minimum-step hits after which the run is declared diverged.
 pub const MAX_CONSECUTIVE_MIN_STEP_HITS: u32 = 5_000;
 
@@ -417,6 +544,85 @@ impl Simulation {
             integrator,
             consecutive_min_hits: 0,
         }
+    }
+
+    /// The simulation the parameters describe: model, the elastic-foundation contact
+    /// on the built-in implant or the STLs, friction, ligaments. The femur starts at the
+    /// contact model's rest pose (extension, first touch at the bottom of the dishes).
+    pub fn from_params(params: &Params) -> Result<Simulation> {
+        let model = Model::new(params)?;
+        if model.friction.is_dynamic() {
+            return Err(Error::param(
+                "friction.model",
+                "lugre and dahl need a bristle state per contact node, which the simulation does not integrate yet; they are available in `knee_sim friction`; allowed here: A1 A2 A3 B1 B2 B3 C1, none and the static laws",
+            ));
+        }
+        let contact = EfContact::from_params(params)?;
+        let rest = contact.model.rest_state();
+        let mut sim = Simulation::new(model, Some(Box::new(contact)));
+        sim.state.set(
+            rest.position,
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        );
+        Ok(sim)
+    }
+
+    /// Place the femur at rest on the insert under the gait's load at the current time:
+    /// flexion from the input, abduction and rotation zero, and the height (Y) at which
+    /// the contact and ligament forces balance the axial load (bisection on the static
+    /// force balance). Starting there avoids an impact transient.
+    pub fn rest_on_insert(&mut self, input: &dyn Input) -> Result<()> {
+        let t = self.state.t;
+        let (phi, phi_d, _) = input.flexion(t);
+        let x0 = self.state.x();
+        let load = input.load(t).force.y;
+        let mut y = self.state.y;
+        y[3] = phi;
+        y[4] = 0.0;
+        y[5] = 0.0;
+        y[6..9].fill(0.0);
+        y[9] = phi_d;
+        y[10] = 0.0;
+        y[11] = 0.0;
+        // net vertical force as a function of the height offset; zero velocities so the
+        // contact damping does not enter
+        let net = |dy: f64, sim: &mut Simulation| -> Result<f64> {
+            let mut yy = y;
+            yy[1] = x0.y + dy;
+            yy[9] = 0.0;
+            let model = &sim.model;
+            let input0 = Static { inner: input };
+            evaluate(
+                model,
+                sim.contact.as_deref_mut(),
+                &mut sim.data,
+                &input0,
+                t,
+                &yy,
+            )?;
+            Ok(load + sim.data.contact.force.y + sim.data.ligament.force.y)
+        };
+        // find a bracket: above, no contact (net < 0 under a downward load)
+        let (mut lo, mut hi) = (-2e-3, 5e-4);
+        if net(hi, self)? > 0.0 {
+            hi = 5e-3;
+        }
+        if net(lo, self)? < 0.0 {
+            lo = -5e-3;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if net(mid, self)? > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        y[1] = x0.y + 0.5 * (lo + hi);
+        self.state.y = y;
+        self.evaluate(input)
     }
 
     /// Integrator counters.
@@ -591,6 +797,20 @@ mod tests {
         // uniform translation
         assert!((sim.state.x().x - 0.02).abs() < 1e-12);
         assert!(sim.stats().accepted > 10);
+    }
+}
+
+/// An input frozen at zero flexion rate (for static balances).
+struct Static<'a> {
+    inner: &'a dyn Input,
+}
+
+impl Input for Static<'_> {
+    fn flexion(&self, t: f64) -> (f64, f64, f64) {
+        (self.inner.flexion(t).0, 0.0, 0.0)
+    }
+    fn load(&self, t: f64) -> Wrench {
+        self.inner.load(t)
     }
 }
 

@@ -6,6 +6,7 @@ mod gait;
 mod gait_source;
 mod geometry;
 mod info;
+mod simulate;
 
 use std::path::PathBuf;
 
@@ -72,10 +73,7 @@ pub enum Command {
     )]
     Node(Pending),
     /// Run the physics offline, as fast as the machine allows.
-    #[command(
-        after_help = "Example:\n  knee_sim simulate --cycles 3 --out run.mcap --summary run.json"
-    )]
-    Simulate(Pending),
+    Simulate(simulate::SimulateArgs),
     /// Publish a bag's topics with their recorded timing, like `ros2 bag play`.
     #[command(after_help = "Example:\n  knee_sim replay bags/walking.mcap --clock --rate 1.0")]
     Replay(Pending),
@@ -111,7 +109,7 @@ impl Command {
     pub fn run(self) -> anyhow::Result<()> {
         match self {
             Command::Node(_) => pending("node", "the ROS 2 node"),
-            Command::Simulate(_) => pending("simulate", "forward dynamics"),
+            Command::Simulate(a) => a.run(),
             Command::Replay(_) => pending("replay", "MCAP replay"),
             Command::Wear(_) => pending("wear", "the wear and creep analysis"),
             Command::Study(_) => pending("study", "the paper's studies"),

@@ -223,7 +223,8 @@ impl Implant {
     /// Build the implant the parameters describe: the built-in parts, or the STL files.
     pub fn from_params(p: &Params) -> Result<Implant> {
         let g = &p.geometry;
-        let medial_positive_z = matches!(p.body.side, KneeSide::Right);
+        // Right-handed frame, X anterior, Y superior: +Z is lateral for a right knee.
+        let medial_positive_z = matches!(p.body.side, KneeSide::Left);
         let (fm, fsrc) = if g.femur_stl.is_empty() {
             (builtin_femur(g), "built-in".to_string())
         } else {
