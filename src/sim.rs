@@ -120,6 +120,8 @@ pub struct ContactNode {
     pub slip: Vector3<f64>,
     /// Friction force magnitude on the node [N] (traction × area).
     pub friction: f64,
+    /// Node area [m²].
+    pub area: f64,
     /// Condyle: 0 medial, 1 lateral.
     pub condyle: u8,
 }
@@ -399,13 +401,17 @@ pub struct EfContact {
 impl EfContact {
     /// Build the contact model the parameters describe.
     pub fn from_params(p: &Params) -> Result<EfContact> {
-        let model = ContactModel::from_params(p)?;
+        Ok(EfContact::new(ContactModel::from_params(p)?))
+    }
+
+    /// Use a contact model built elsewhere (tests: analytic surfaces, flat grids).
+    pub fn new(model: ContactModel) -> EfContact {
         let scratch = model.scratch();
-        Ok(EfContact {
+        EfContact {
             model,
             scratch,
             pose: None,
-        })
+        }
     }
 }
 
@@ -480,6 +486,7 @@ impl ContactStage for EfContact {
                 pressure: n.pressure,
                 slip: n.slip_velocity,
                 friction: n.traction.norm() * n.area,
+                area: n.area,
                 condyle: n.condyle.index() as u8,
             });
         }

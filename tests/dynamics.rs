@@ -1,0 +1,200 @@
+//! Forward dynamics validated against closed forms and conservation laws (issue 4):
+//! a rigid sphere settling on an elastic foundation, energy of a dropped femur,
+//! frictionless contact, and the built-in gait reaching a steady state.
+
+use std::f64::consts::PI;
+
+use knee_sim::contact::{ContactModel, ContactParams, Detection, Sphere};
+use knee_sim::dynamics::Wrench;
+use knee_sim::friction::ModelName;
+use knee_sim::geometry::BearingGrid;
+use knee_sim::sim::{ContactNode, EfContact, Input, Model, Runner, SampleRates, Simulation};
+use knee_sim::Params;
+use nalgebra::{Point3, Vector3};
+
+const THICK: f64 = 0.008;
+const R: f64 = 0.03;
+
+/// A constant downward load and no flexion.
+struct Constant {
+    fy: f64,
+}
+
+impl Input for Constant {
+    fn flexion(&self, _t: f64) -> (f64, f64, f64) {
+        (0.0, 0.0, 0.0)
+    }
+    fn load(&self, _t: f64) -> Wrench {
+        Wrench {
+            force: Vector3::new(0.0, self.fy, 0.0),
+            moment: Vector3::zeros(),
+        }
+    }
+}
+
+fn stiffness(c: &ContactParams) -> f64 {
+    let (e, nu) = (c.youngs_modulus, c.poisson_ratio);
+    (1.0 - nu) * e / ((1.0 + nu) * (1.0 - 2.0 * nu)) / THICK
+}
+
+/// A rigid sphere "femur" (centre at the femur origin) over a flat foundation of
+/// thickness THICK, no ligaments, no friction unless asked.
+fn sphere_sim(h: f64, tau: f64, friction: ModelName) -> (Simulation, ContactParams) {
+    let mut p = Params::default();
+    p.ligaments.enabled = false;
+    p.friction.model = friction;
+    p.contact.relaxation_time = tau;
+    p.contact.mesh_size = h;
+    let c = ContactParams {
+        detection: Detection::Exact,
+        ..p.contact.clone()
+    };
+    let grid = BearingGrid::flat(h, (-0.008, 0.008), (-0.008, 0.008), THICK);
+    let sphere = Sphere {
+        centre: Point3::origin(),
+        radius: R,
+    };
+    let model = ContactModel::with_surface(grid, Box::new(sphere), None, &c).unwrap();
+    let sim = Simulation::new(
+        Model::new(&p).unwrap(),
+        Some(Box::new(EfContact::new(model))),
+    );
+    (sim, c)
+}
+
+#[test]
+fn rigid_sphere_under_constant_load_settles_at_the_closed_form_depth() {
+    // δ = √(F/(π·K·R)) (SPEC §3), damped by the Kelvin–Voigt relaxation time.
+    let (mut sim, c) = sphere_sim(0.0002, 1e-4, ModelName::None);
+    let f = 600.0;
+    let input = Constant { fy: -f };
+    let k = stiffness(&c);
+    let delta = (f / (PI * k * R)).sqrt();
+    // start just touching, at rest, off the grid's symmetry lines
+    sim.state.set(
+        Vector3::new(0.37e-4, THICK + R, 0.21e-4),
+        Vector3::zeros(),
+        Vector3::zeros(),
+        Vector3::zeros(),
+    );
+    sim.advance_to(&input, 0.25).unwrap();
+    sim.evaluate(&input).unwrap();
+    let depth = THICK + R - sim.state.x().y;
+    assert!(
+        (depth / delta - 1.0).abs() < 0.01,
+        "settled at {depth:e} m, closed form {delta:e} m"
+    );
+    // at rest, the contact carries the load
+    assert!(
+        sim.state.xd().norm() < 1e-4,
+        "still moving: {:?}",
+        sim.state.xd()
+    );
+    assert!((sim.data.contact.force.y / f - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn dropped_femur_conserves_energy_without_friction_and_damping() {
+    // Kinetic + elastic foundation energy − work potential of the constant load is
+    // conserved when τ = 0 and friction is off; U = Σ σ²·dA/(2K) with σ = K·|D|.
+    let (mut sim, c) = sphere_sim(0.0002, 0.0, ModelName::None);
+    let k = stiffness(&c);
+    let f = 600.0;
+    let input = Constant { fy: -f };
+    let y0 = THICK + R + 2e-4; // 0.2 mm above first touch
+    sim.state.set(
+        Vector3::new(0.37e-4, y0, 0.21e-4),
+        Vector3::zeros(),
+        Vector3::new(0.0, -0.05, 0.0),
+        Vector3::zeros(),
+    );
+    let energy = |sim: &mut Simulation| {
+        sim.evaluate(&input).unwrap();
+        let mut u = 0.0;
+        if let Some(cst) = &sim.contact {
+            cst.for_each_contact(&mut |n: &ContactNode| {
+                u += n.pressure * n.pressure * n.area / (2.0 * k)
+            });
+        }
+        sim.kinetic_energy() + u + f * sim.state.x().y
+    };
+    let e0 = energy(&mut sim);
+    let ke0 = sim.kinetic_energy();
+    let mut worst: f64 = 0.0;
+    let mut touched = false;
+    for i in 1..=200 {
+        sim.advance_to(&input, i as f64 * 5e-5).unwrap();
+        let e = energy(&mut sim);
+        touched |= sim.data.contact.force.y > 100.0;
+        worst = worst.max((e - e0).abs());
+    }
+    assert!(touched, "the sphere never hit the foundation");
+    // the scale of the exchange: the drop's work f·Δy plus the initial kinetic energy
+    let scale = f * 4e-4 + ke0;
+    assert!(
+        worst / scale < 2e-3,
+        "energy drift {worst:e} J of {scale:e} J"
+    );
+}
+
+#[test]
+fn frictionless_contact_gives_zero_friction_wrench() {
+    let (mut sim, _) = sphere_sim(0.0004, 1e-4, ModelName::None);
+    let input = Constant { fy: -600.0 };
+    sim.state.set(
+        Vector3::new(0.0, THICK + R - 1e-4, 0.0),
+        Vector3::zeros(),
+        Vector3::new(0.02, 0.0, -0.01), // sliding
+        Vector3::new(0.0, 0.5, 0.0),
+    );
+    sim.evaluate(&input).unwrap();
+    assert!(sim.data.contact.force.y > 100.0);
+    assert_eq!(sim.data.friction.force, Vector3::zeros());
+    assert_eq!(sim.data.friction.moment, Vector3::zeros());
+    // and with friction on, the same pose gives a friction force opposing the slip
+    let (mut sim2, _) = sphere_sim(0.0004, 1e-4, ModelName::A1);
+    sim2.state.y = sim.state.y;
+    sim2.evaluate(&input).unwrap();
+    let ff = sim2.data.friction.force;
+    assert!(ff.norm() > 1.0 && ff.dot(&Vector3::new(0.02, 0.0, -0.01)) < 0.0);
+}
+
+#[test]
+fn builtin_gait_reaches_a_repeating_trajectory_within_three_cycles() {
+    let mut p = Params::default();
+    p.contact.mesh_size = 0.0006;
+    let gait = knee_sim::gait::Gait::builtin(&p.gait).unwrap();
+    let mut sim = Simulation::from_params(&p).unwrap();
+    sim.rest_on_insert(&gait).unwrap();
+    let mut runner = Runner::new(
+        p.gait.cycle_duration,
+        SampleRates {
+            pose: 100.0,
+            pressure: 10.0,
+        },
+    );
+    runner
+        .run(&mut sim, &gait, 3, &mut |_, _, _| Ok(()))
+        .unwrap();
+    let c = &runner.cycles;
+    assert_eq!(c.len(), 3);
+    let (d2, d3) = (
+        c[1].trajectory_change_m.unwrap(),
+        c[2].trajectory_change_m.unwrap(),
+    );
+    let (r3,) = (c[2].rotation_change_rad.unwrap(),);
+    // cycle-to-cycle change of the femur centre below 0.1 mm (of ~mm excursions) and
+    // shrinking; rotations below 0.3°
+    assert!(
+        d3 < 1e-4 && d3 < d2,
+        "trajectory change {d2:e} then {d3:e} m"
+    );
+    assert!(r3 < 0.3f64.to_radians(), "rotation change {r3:e} rad");
+    // and the load is carried: stance peaks of the order of the applied 2.8 BW
+    let bw = 75.0 * 9.81;
+    let total = c[2].peak_medial_force_n + c[2].peak_lateral_force_n;
+    assert!(
+        total > 2.0 * bw && total < 4.0 * bw,
+        "peak contact forces {total} N"
+    );
+}
