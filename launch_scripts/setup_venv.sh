@@ -57,6 +57,14 @@ else
   say "installed: ${missing[*]}"
 fi
 
+# The node's interop tests add their pins in a file of their own (owned with src/node).
+node_req="$root/launch_scripts/requirements-node.txt"
+if [ -f "$node_req" ]; then
+  if ! "$venv/bin/python" -m pip install --disable-pip-version-check --quiet -r "$node_req"; then
+    say "could not install $node_req (the node interop tests will be skipped)" >&2
+  fi
+fi
+
 "$venv/bin/python" - <<'PY'
 import importlib.metadata as m
 for name in ("mcap", "mcap-ros2-support", "rosbags"):

@@ -26,6 +26,7 @@ pub mod integrator;
 pub mod kinematics;
 pub mod ligament;
 pub mod msgs;
+pub mod node;
 pub mod params;
 pub mod record;
 pub mod wear;
