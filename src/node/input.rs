@@ -34,6 +34,10 @@ pub const HISTORY: f64 = 2.0;
 pub const MAX_SAMPLES: usize = 4096;
 /// Samples before the start of an increment that the spline window includes.
 const WINDOW_BEFORE: usize = 6;
+/// A sample closer than this to the previous one is skipped (counted as thinned) [s]:
+/// a spline through nearly coincident knots has meaningless derivatives. A sample with
+/// the same stamp replaces the previous one.
+pub const MIN_SPACING: f64 = 1e-3;
 /// Samples in a spline window at most.
 const WINDOW_MAX: usize = 64;
 
@@ -90,6 +94,8 @@ impl Rejection {
 pub struct InputCounters {
     pub flexion_accepted: u64,
     pub load_accepted: u64,
+    /// Samples skipped because they came less than [`MIN_SPACING`] after the previous.
+    pub thinned: u64,
     /// Dropped samples by [`Rejection`] (index = position in [`Rejection::ALL`]).
     pub dropped: [u64; 5],
 }
@@ -146,6 +152,10 @@ impl InputBuffer {
             Some(&(last, _)) if t == last => {
                 self.flexion.pop_back();
             }
+            Some(&(last, _)) if t - last < MIN_SPACING => {
+                self.counters.thinned += 1;
+                return Ok(());
+            }
             _ => {}
         }
         self.flexion.push_back((t, angle));
@@ -175,6 +185,10 @@ impl InputBuffer {
             Some(last) if t == last.t => {
                 self.load.pop_back();
             }
+            Some(last) if t - last.t < MIN_SPACING => {
+                self.counters.thinned += 1;
+                return Ok(());
+            }
             _ => {}
         }
         self.load.push_back(LoadSample { t, force, moment });
@@ -197,6 +211,11 @@ impl InputBuffer {
     /// `None` until both have arrived.
     pub fn known_until(&self) -> Option<f64> {
         Some(self.newest_flexion()?.min(self.newest_load()?))
+    }
+
+    /// The first instant both inputs are known: the later of the two oldest stamps.
+    pub fn first_known(&self) -> Option<f64> {
+        Some(self.flexion.front()?.0.max(self.load.front()?.t))
     }
 
     /// Accepted and dropped counts.

@@ -171,7 +171,7 @@ pub struct RunSummary {
     pub inputs: InputCounters,
     /// Divergences (each followed by a reset).
     pub divergences: u64,
-    /// Pose instants produced more than one period late because of the physics.
+    /// Increments that took longer (wall time) than the simulation time they covered.
     pub overruns: u64,
     /// Wall time spent inside `advance_to` [s].
     pub compute_time: f64,
@@ -558,6 +558,7 @@ fn physics_thread(
     let mut diag_compute = Duration::ZERO;
     let mut backlog_max = 0.0f64;
     let mut flexion_moment = 0.0f64;
+    let mut started = false;
 
     loop {
         if sh.stop.load(Ordering::SeqCst) {
@@ -735,6 +736,7 @@ fn physics_thread(
                 ),
                 ("flexion_accepted", counters.flexion_accepted.to_string()),
                 ("load_accepted", counters.load_accepted.to_string()),
+                ("thinned", counters.thinned.to_string()),
                 ("dropped_total", counters.dropped_total().to_string()),
             ];
             for r in Rejection::ALL {
@@ -803,6 +805,24 @@ fn physics_thread(
             backlog_max = 0.0;
         }
 
+        if !started {
+            if let Some(k) = known {
+                // Start the physics at the first instant both inputs are known
+                // instead of integrating the time before them.
+                let first = sh.inputs.lock().first_known().unwrap_or(k);
+                if first > t {
+                    physics.reset(first);
+                    t = physics.time();
+                    next_pose = grid_next(t, params.publish_rate);
+                    next_press = grid_next(t, params.pressure_rate);
+                    diag_t = t;
+                }
+                started = true;
+                sh.log.info(&format!(
+                    "first inputs received: simulation starts at t = {t:.4} s"
+                ));
+            }
+        }
         let Some(target) = target else {
             let g = sh.inputs.lock();
             let _ = sh.inputs.cv.wait_timeout(g, Duration::from_millis(5));
@@ -828,6 +848,10 @@ fn physics_thread(
         let spent = w0.elapsed();
         compute += spent;
         diag_compute += spent;
+        // An overrun: this increment took longer (wall time) than it simulated.
+        if spent.as_secs_f64() > t_evt - t {
+            overruns += 1;
+        }
         if let Err(e) = result {
             divergences += 1;
             let what = match &e {
@@ -855,17 +879,6 @@ fn physics_thread(
             let stamp = sh.clock.stamp_ns(t);
             if pose_due {
                 next_pose = grid_next(t, params.publish_rate);
-                // An overrun: the physics could have been here more than a period ago.
-                if let (Some(now), Some(k)) = (sh.clock.t(), known) {
-                    let could = if now - k > params.input_timeout {
-                        now
-                    } else {
-                        k.min(now)
-                    };
-                    if could - t > 1.0 / params.publish_rate {
-                        overruns += 1;
-                    }
-                }
             }
             if press_due {
                 next_press = grid_next(t, params.pressure_rate);
@@ -1071,8 +1084,14 @@ fn subscription_thread(
         loop {
             futures::select! {
                 m = flex_s.select_next_some() => match m {
-                    Ok((msg, _info)) => {
-                        let ns = side.clock.now_ns().unwrap_or(i64::MIN);
+                    Ok((msg, info)) => {
+                        // Float64 has no header: its stamp is the writer's source
+                        // timestamp on a wall clock, the reception time under sim time.
+                        let source = info.source_timestamp().map(|t| t.to_nanos());
+                        let ns = match (side.clock.is_sim(), source) {
+                            (false, Some(s)) if s > 0 => s,
+                            _ => side.clock.now_ns().unwrap_or(i64::MIN),
+                        };
                         if ns == i64::MIN {
                             side.log.limited(LogLevel::Warn, "noclock", "flexion before the first /clock: dropped");
                         } else {

@@ -1,0 +1,68 @@
+//! Interop of the ROS 2 node with a third-party DDS peer: Eclipse Cyclone DDS's Python
+//! binding (tests/python/node_peer.py) publishes flexion and load and checks every
+//! output. The node runs in this process with the spring-mass TEST DOUBLE physics.
+//! Run inside the loopback-only namespace: `launch_scripts/netns.sh cargo test --test node_interop`.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+use knee_sim::node::netns;
+
+#[test]
+fn cyclone_peer_checks_every_output() {
+    if !netns::test_guard("cyclone_peer_checks_every_output") {
+        return;
+    }
+    let Some(py) = python_with("cyclonedds") else {
+        return;
+    };
+    let node = RunningNode::start(config(61, &[]), MockPhysics::new());
+    let (ok, out) = run_python(
+        &py,
+        "node_peer.py",
+        &["main", "61"],
+        Duration::from_secs(40),
+    );
+    let summary = node.finish();
+    println!("{out}");
+    assert!(ok, "Cyclone peer reported failures:\n{out}");
+    assert!(summary.inputs.flexion_accepted >= 300, "{summary:?}");
+    assert_eq!(summary.inputs.dropped_total(), 0);
+    assert_eq!(summary.divergences, 0);
+}
+
+#[test]
+fn cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled() {
+    if !netns::test_guard("cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled") {
+        return;
+    }
+    let Some(py) = python_with("cyclonedds") else {
+        return;
+    };
+    let node = RunningNode::start(config(62, &["input_timeout:=0.3"]), MockPhysics::new());
+    let (ok, out) = run_python(
+        &py,
+        "node_peer.py",
+        &["faults", "62"],
+        Duration::from_secs(40),
+    );
+    let log = node.log.clone();
+    let summary = node.finish();
+    println!("{out}");
+    assert!(ok, "Cyclone peer reported failures:\n{out}");
+    // Exactly what the peer sent: NaN flexion + NaN load, flexion 3.0 and -1.0 rad,
+    // a 30 kN force, a 5 kN·m moment.
+    use knee_sim::node::input::Rejection::*;
+    assert_eq!(summary.inputs.dropped(NotFinite), 2);
+    assert_eq!(summary.inputs.dropped(FlexionOutOfRange), 2);
+    assert_eq!(summary.inputs.dropped(AbsurdForce), 1);
+    assert_eq!(summary.inputs.dropped(AbsurdMoment), 1);
+    assert!(summary.divergences >= 1);
+    // One reset per divergence, plus the one that starts the physics at the first input.
+    assert_eq!(
+        log.lock().unwrap().resets.len() as u64,
+        summary.divergences + 1
+    );
+}
