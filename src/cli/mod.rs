@@ -4,6 +4,8 @@
 mod friction;
 mod geometry;
 mod info;
+mod node;
+mod replay;
 
 use std::path::PathBuf;
 
@@ -66,17 +68,19 @@ pub enum Command {
     /// Run the ROS 2 node: subscribe to flexion and load, step the dynamics in real time,
     /// publish pose, contact, friction and wear.
     #[command(
-        after_help = "Example:\n  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10"
+        after_help = "Example:\n  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10\n  knee_sim node --ros-args -p publish_rate:=100 -r __ns:=/left --\n\nDDS traffic stays on 127.0.0.1 (localhost_only, default true); ROS_DOMAIN_ID selects the domain."
     )]
-    Node(Pending),
+    Node(node::NodeArgs),
     /// Run the physics offline, as fast as the machine allows.
     #[command(
         after_help = "Example:\n  knee_sim simulate --cycles 3 --out run.mcap --summary run.json"
     )]
     Simulate(Pending),
     /// Publish a bag's topics with their recorded timing, like `ros2 bag play`.
-    #[command(after_help = "Example:\n  knee_sim replay bags/walking.mcap --clock --rate 1.0")]
-    Replay(Pending),
+    #[command(
+        after_help = "Example:\n  knee_sim replay bags/walking.mcap --clock --rate 1.0\n  knee_sim replay run.mcap --topics /knee/femur_pose --loop --ros-args -r /knee/femur_pose:=/replayed/pose --"
+    )]
+    Replay(replay::ReplayArgs),
     /// Damage from a recorded run: wear (methods i, ii, iii), cross-shear, creep.
     #[command(after_help = "Example:\n  knee_sim wear run.mcap --method all --cycles 5e6")]
     Wear(Pending),
@@ -109,9 +113,9 @@ pub struct Pending {
 impl Command {
     pub fn run(self) -> anyhow::Result<()> {
         match self {
-            Command::Node(_) => pending("node", "the ROS 2 node"),
+            Command::Node(a) => a.run(),
             Command::Simulate(_) => pending("simulate", "forward dynamics"),
-            Command::Replay(_) => pending("replay", "MCAP replay"),
+            Command::Replay(a) => a.run(),
             Command::Wear(_) => pending("wear", "the wear and creep analysis"),
             Command::Study(_) => pending("study", "the paper's studies"),
             Command::Gait(_) => pending("gait", "gait bags"),

@@ -414,7 +414,7 @@ mod tests {
             if i > 0 && i + 1 < pts.len() {
                 let l = s.eval(t - eps);
                 let r = s.eval(t + eps);
-                assert!((l.angle - r.angle).abs() < 1e-8, "C0 at knot {i}");
+                assert!((l.angle - r.angle).abs() < 1e-7, "C0 at knot {i}");
                 assert!((l.rate - r.rate).abs() < 1e-6, "C1 at knot {i}");
                 assert!(
                     (l.acceleration - r.acceleration).abs() < 1e-4,

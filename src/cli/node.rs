@@ -1,0 +1,170 @@
+//! `knee_sim node`: the ROS 2 node.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context as _;
+use clap::Args;
+use knee_sim::node::bag::McapSink;
+use knee_sim::node::physics::NodePhysics;
+use knee_sim::node::ros_args::{self, RosArgs};
+use knee_sim::node::runtime::topics;
+use knee_sim::node::{gait_feed, NodeConfig, NodeError};
+use knee_sim::Params;
+
+use super::{ParamArgs, UsageError};
+
+#[derive(Debug, Clone, Args)]
+pub struct NodeArgs {
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// Feed flexion and load from a gait bag (MCAP: Float64 flexion, WrenchStamped load)
+    /// or gait CSV (time, flexion, fx fy fz, mx my mz) at their recorded timing, instead
+    /// of subscribing to them; the gait repeats.
+    #[arg(long, value_name = "BAG")]
+    pub gait: Option<PathBuf>,
+    /// Play the --gait once instead of repeating it.
+    #[arg(long)]
+    pub gait_once: bool,
+    /// Record every input and output topic to this MCAP file (rosbag2 layout).
+    #[arg(long, value_name = "OUT.mcap")]
+    pub record: Option<PathBuf>,
+    /// Stop after this many seconds of node-clock time.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Publish /clock (rosgraph_msgs/Clock) with the simulation time: the node is the
+    /// time source.
+    #[arg(long)]
+    pub clock: bool,
+    /// A ROS 2 argument block, ended by `--` or the end of the line: -p NAME:=VALUE,
+    /// --params-file FILE, -r FROM:=TO, -r __node:=NAME, -r __ns:=/NS, --log-level L.
+    #[arg(long = "ros-args", num_args = 0.., allow_hyphen_values = true, value_terminator = "--", value_name = "ARG")]
+    pub ros_args: Option<Vec<String>>,
+}
+
+/// The physics behind the node. The real-time NodePhysics of the simulation is wired
+/// here when it lands; until then the node cannot run outside the tests (which use a
+/// test double).
+fn physics_for(_params: &Params) -> anyhow::Result<Box<dyn NodePhysics>> {
+    anyhow::bail!(
+        "the real-time physics (NodePhysics for the simulation) is not in this build yet; \
+         the node's plumbing is tested with a test double (cargo test --test node_interop)"
+    )
+}
+
+/// `ROS_DOMAIN_ID` (0 when unset or empty).
+pub fn domain_id() -> Result<u16, UsageError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(v) if v.trim().is_empty() => Ok(0),
+        Ok(v) => match v.trim().parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(UsageError(format!(
+                "ROS_DOMAIN_ID={v}: expected an integer from 0 to 232"
+            ))),
+        },
+    }
+}
+
+/// Whether the environment asks ROS 2 to stay on this host.
+pub fn env_localhost_only() -> bool {
+    std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v.trim() == "1")
+        || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .is_ok_and(|v| v.trim().eq_ignore_ascii_case("localhost"))
+}
+
+/// Stop flag set by SIGINT and SIGTERM.
+pub fn stop_on_signals() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        let s = stop.clone();
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        let _ =
+            unsafe { signal_hook_registry::register(sig, move || s.store(true, Ordering::SeqCst)) };
+    }
+    stop
+}
+
+/// The `--ros-args` block: from clap, or re-split from the raw command line (so that a
+/// block in the middle, ended by `--`, is found too).
+pub fn ros_block(given: &Option<Vec<String>>, node: &str) -> Result<RosArgs, UsageError> {
+    let raw: Vec<String> = std::env::args().collect();
+    let (_, block) = ros_args::split_command_line(&raw);
+    let block = if block.is_empty() {
+        given.clone().unwrap_or_default()
+    } else {
+        block
+    };
+    ros_args::parse(&block, node).map_err(UsageError)
+}
+
+impl NodeArgs {
+    pub fn run(self) -> anyhow::Result<()> {
+        let ros = ros_block(&self.ros_args, knee_sim::params::ros::NODE_NAME)?;
+        let node_name = ros
+            .node_name
+            .clone()
+            .unwrap_or_else(|| knee_sim::params::ros::NODE_NAME.to_string());
+        let mut files = self.params.params_file.clone();
+        files.extend(ros.params_files.iter().cloned());
+        let mut overrides = self.params.param.clone();
+        overrides.extend(ros.params.iter().cloned());
+        let mut params = knee_sim::params::ros::load(&files, &overrides, &node_name)?;
+        if env_localhost_only() {
+            params.localhost_only = true;
+        }
+        if let Some(d) = self.duration {
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(UsageError(format!("--duration {d}: must be > 0")).into());
+            }
+        }
+        let mut config = NodeConfig::new(params.clone());
+        config.node_name = node_name;
+        config.namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
+        config.remaps = ros.remaps.clone();
+        config.domain_id = domain_id()?;
+        config.duration = self.duration;
+        config.publish_clock = self.clock;
+        config.gait_loop = !self.gait_once;
+        config.rosout = ros.rosout.unwrap_or(true);
+        config.stdout_logs = ros.stdout.unwrap_or(true);
+        config.log_level = match ros.log_level.as_deref() {
+            Some("debug") => ros2_client::log::LogLevel::Debug,
+            Some("warn") => ros2_client::log::LogLevel::Warn,
+            Some("error") => ros2_client::log::LogLevel::Error,
+            Some("fatal") => ros2_client::log::LogLevel::Fatal,
+            _ => ros2_client::log::LogLevel::Info,
+        };
+        let names = ros_args::Names::new(&config.namespace, &config.node_name, &config.remaps)
+            .map_err(UsageError)?;
+        let physics = physics_for(&params)?;
+        if let Some(g) = &self.gait {
+            config.gait = Some(gait_feed::load_gait(
+                g,
+                &names.topic(topics::FLEXION),
+                &names.topic(topics::LOAD),
+            )?);
+        }
+        if let Some(r) = &self.record {
+            config.record = Some(Box::new(McapSink::create(r)?));
+        }
+        config.stop = stop_on_signals();
+        let summary = match knee_sim::node::run(config, physics) {
+            Ok(s) => s,
+            Err(NodeError::Config(m)) | Err(NodeError::Network(m)) => {
+                return Err(UsageError(m).into())
+            }
+            Err(e) => return Err(e).context("knee_sim node"),
+        };
+        eprintln!(
+            "knee_sim node: {:.3} s simulated in {:.3} s ({:.3}x real time), {} divergences, {} overruns",
+            summary.sim_time,
+            summary.wall_time,
+            summary.sim_time / summary.wall_time.max(1e-9),
+            summary.divergences,
+            summary.overruns
+        );
+        Ok(())
+    }
+}

@@ -1,0 +1,317 @@
+//! The node's ROS 2 parameter services, called by a ros2-client peer (a separate DDS
+//! participant in this process): rcl_interfaces services from raw Cyclone DDS would need
+//! the RMW's request-id framing, so these use ros2-client's service client; the topic
+//! interop with a third-party peer is in node_interop.rs. The node runs the spring-mass
+//! TEST DOUBLE physics. Run inside the loopback-only namespace.
+
+mod common;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use common::*;
+use futures::FutureExt;
+use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
+use knee_sim::msgs::knee_sim_msgs::ContactState;
+use knee_sim::msgs::std_msgs::{Float64, Header};
+use knee_sim::node::netns;
+use knee_sim::node::ros_types::{ros_default, type_name};
+use ros2_client::rcl_interfaces::*;
+use ros2_client::{
+    qos::History, Context, ContextOptions, Name, Node, NodeName, NodeOptions, Parameter,
+    ParameterValue, QosProfile, ServiceMapping, ServiceTypeName,
+};
+
+fn with_timeout<T>(f: impl std::future::Future<Output = T>, secs: u64) -> Option<T> {
+    let (tx, rx) = futures::channel::oneshot::channel::<()>();
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_secs(secs));
+        let _ = tx.send(());
+    });
+    futures::executor::block_on(async {
+        futures::select! {
+            v = f.fuse() => Some(v),
+            _ = rx.fuse() => None,
+        }
+    })
+}
+
+struct Peer {
+    node: Node,
+}
+
+impl Peer {
+    fn call<Req, Resp>(&mut self, service: &str, ty: &str, req: Req) -> Resp
+    where
+        Req: ros2_client::Message + Clone + 'static,
+        Resp: ros2_client::Message + 'static,
+    {
+        let qos = QosProfile::publisher_default().history(History::KeepLast { depth: 1 });
+        let client = self
+            .node
+            .create_client::<Req, Resp>(
+                ServiceMapping::Enhanced,
+                &Name::new("/knee_sim", service).unwrap(),
+                &ServiceTypeName::new("rcl_interfaces", ty),
+                qos.clone(),
+                qos,
+            )
+            .unwrap();
+        let node = &self.node;
+        with_timeout(
+            async {
+                client.wait_for_service(node).await;
+                client.async_call_service(req).await
+            },
+            20,
+        )
+        .unwrap_or_else(|| panic!("{service}: no response within 20 s"))
+        .unwrap_or_else(|e| panic!("{service}: {e:?}"))
+    }
+
+    fn set(&mut self, name: &str, value: ParameterValue) -> (bool, String) {
+        let r: SetParametersResponse = self.call(
+            "set_parameters",
+            "SetParameters",
+            SetParametersRequest {
+                parameter: vec![Parameter {
+                    name: name.into(),
+                    value,
+                }
+                .into()],
+            },
+        );
+        (r.results[0].successful, r.results[0].reason.clone())
+    }
+}
+
+fn rate_of<M: 'static + serde::de::DeserializeOwned>(
+    sub: &ros2_client::Subscription<M>,
+    secs: f64,
+) -> f64 {
+    while sub.take().ok().flatten().is_some() {}
+    let start = Instant::now();
+    let mut n = 0;
+    while start.elapsed().as_secs_f64() < secs {
+        match sub.take() {
+            Ok(Some(_)) => n += 1,
+            _ => std::thread::sleep(Duration::from_micros(300)),
+        }
+    }
+    n as f64 / secs
+}
+
+#[test]
+fn parameter_services_list_get_set_and_reject() {
+    if !netns::test_guard("parameter_services_list_get_set_and_reject") {
+        return;
+    }
+    let node = RunningNode::start(config(63, &[]), MockPhysics::new());
+    let ctx = Context::with_options(ContextOptions::new().domain_id(63)).unwrap();
+    let mut peer_node = ctx
+        .new_node(
+            NodeName::new("/", "param_peer").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
+    let spinner = peer_node.spinner().unwrap();
+    std::thread::spawn(move || futures::executor::block_on(spinner.spin()));
+
+    // Inputs at 100 Hz so the node runs.
+    let q = ros_default();
+    let ft = peer_node
+        .create_topic(
+            &Name::parse("/knee/flexion_angle").unwrap(),
+            type_name::<Float64>(),
+            &q,
+        )
+        .unwrap();
+    let lt = peer_node
+        .create_topic(
+            &Name::parse("/knee/femur_load").unwrap(),
+            type_name::<WrenchStamped>(),
+            &q,
+        )
+        .unwrap();
+    let fp = peer_node
+        .create_publisher::<Float64>(&ft, Some(q.clone()))
+        .unwrap();
+    let lp = peer_node
+        .create_publisher::<WrenchStamped>(&lt, Some(q.clone()))
+        .unwrap();
+    let feeding = Arc::new(AtomicBool::new(true));
+    let f2 = feeding.clone();
+    let feeder = std::thread::spawn(move || {
+        while f2.load(Ordering::SeqCst) {
+            let _ = fp.publish(Float64 { data: 0.4 });
+            let mut w = WrenchStamped {
+                header: Header::new(
+                    knee_sim::msgs::builtin_interfaces::Time::from_nanos(
+                        knee_sim::node::clock::wall_now_ns(),
+                    ),
+                    "tibia",
+                ),
+                ..Default::default()
+            };
+            w.wrench.force.y = -800.0;
+            let _ = lp.publish(w);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    });
+    let sub = |peer: &mut Node, topic: &str| {
+        let t = peer
+            .create_topic(&Name::parse(topic).unwrap(), type_name::<PoseStamped>(), &q)
+            .unwrap();
+        peer.create_subscription::<PoseStamped>(&t, Some(q.clone()))
+            .unwrap()
+    };
+    let poses = sub(&mut peer_node, "/knee/femur_pose");
+    let ct = peer_node
+        .create_topic(
+            &Name::parse("/knee/contact").unwrap(),
+            type_name::<ContactState>(),
+            &q,
+        )
+        .unwrap();
+    let contacts = peer_node
+        .create_subscription::<ContactState>(&ct, Some(q.clone()))
+        .unwrap();
+    let frt = peer_node
+        .create_topic(
+            &Name::parse("/knee/friction").unwrap(),
+            type_name::<WrenchStamped>(),
+            &q,
+        )
+        .unwrap();
+    let frictions = peer_node
+        .create_subscription::<WrenchStamped>(&frt, Some(q.clone()))
+        .unwrap();
+    let mut peer = Peer { node: peer_node };
+
+    // Every parameter of Params is declared and listed.
+    let list: ListParametersResponse = peer.call(
+        "list_parameters",
+        "ListParameters",
+        ListParametersRequest {
+            prefixes: vec![],
+            depth: 0,
+        },
+    );
+    for (name, _) in knee_sim::Params::default().to_flat() {
+        assert!(
+            list.result.names.contains(&name),
+            "{name} not listed: {:?}",
+            list.result.names
+        );
+    }
+    let got: GetParametersResponse = peer.call(
+        "get_parameters",
+        "GetParameters",
+        GetParametersRequest {
+            names: vec![
+                "publish_rate".into(),
+                "friction.model".into(),
+                "body.inertia".into(),
+            ],
+        },
+    );
+    let vals: Vec<ParameterValue> = got.values.into_iter().map(ParameterValue::from).collect();
+    assert_eq!(vals[0], ParameterValue::Double(200.0));
+    assert_eq!(vals[1], ParameterValue::String("B2".into()));
+    assert_eq!(
+        vals[2],
+        ParameterValue::DoubleArray(vec![0.4516, 0.0213, 0.4516])
+    );
+
+    // publish_rate takes effect: 200 Hz, then 50 Hz.
+    std::thread::sleep(Duration::from_millis(500));
+    let r200 = rate_of(&poses, 1.0);
+    assert!(
+        (160.0..=240.0).contains(&r200),
+        "pose rate {r200} Hz, expected 200"
+    );
+    assert_eq!(
+        peer.set("publish_rate", ParameterValue::Double(50.0)),
+        (true, String::new())
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let r50 = rate_of(&poses, 1.0);
+    assert!(
+        (40.0..=60.0).contains(&r50),
+        "pose rate {r50} Hz after publish_rate:=50"
+    );
+
+    // friction.mu_c reaches the physics: friction.x = -mu_c * contact force y.
+    assert!(peer.set("friction.mu_c", ParameterValue::Double(0.2)).0);
+    std::thread::sleep(Duration::from_millis(300));
+    while contacts.take().ok().flatten().is_some() {}
+    while frictions.take().ok().flatten().is_some() {}
+    std::thread::sleep(Duration::from_millis(200));
+    let mut last_c = None;
+    let mut last_f = None;
+    while let Ok(Some((c, _))) = contacts.take() {
+        last_c = Some(c);
+    }
+    while let Ok(Some((f, _))) = frictions.take() {
+        last_f = Some(f);
+    }
+    let (c, f) = (last_c.expect("contact"), last_f.expect("friction"));
+    let n = c.medial.force.y + c.lateral.force.y;
+    assert!((n - 800.0).abs() < 5.0, "contact force {n} N");
+    assert!(
+        (f.wrench.force.x + 0.2 * n).abs() < 2.0,
+        "friction {} N, expected {}",
+        f.wrench.force.x,
+        -0.2 * n
+    );
+
+    // Rejected with a reason: not run-time settable, out of range, unknown model,
+    // wrong type.
+    let (ok, why) = peer.set("contact.mesh_size", ParameterValue::Double(0.0003));
+    assert!(
+        !ok && why.contains("cannot change while the node runs"),
+        "{why}"
+    );
+    let (ok, why) = peer.set("friction.mu_c", ParameterValue::Double(-1.0));
+    assert!(!ok && why.contains("out of range"), "{why}");
+    let (ok, why) = peer.set("friction.model", ParameterValue::String("A9".into()));
+    assert!(!ok && why.contains("A9"), "{why}");
+    let (ok, _) = peer.set("publish_rate", ParameterValue::String("fast".into()));
+    assert!(!ok);
+    let (ok, why) = peer.set("no_such.parameter", ParameterValue::Double(1.0));
+    assert!(!ok, "{why}");
+    let got: GetParametersResponse = peer.call(
+        "get_parameters",
+        "GetParameters",
+        GetParametersRequest {
+            names: vec![
+                "publish_rate".into(),
+                "friction.mu_c".into(),
+                "contact.mesh_size".into(),
+            ],
+        },
+    );
+    let vals: Vec<ParameterValue> = got.values.into_iter().map(ParameterValue::from).collect();
+    assert_eq!(
+        vals,
+        [
+            ParameterValue::Double(50.0),
+            ParameterValue::Double(0.2),
+            ParameterValue::Double(0.0004)
+        ]
+    );
+
+    feeding.store(false, Ordering::SeqCst);
+    feeder.join().unwrap();
+    let log = node.log.clone();
+    node.finish();
+    let seen: Vec<String> = log
+        .lock()
+        .unwrap()
+        .parameters
+        .iter()
+        .map(|p| p.0.clone())
+        .collect();
+    assert_eq!(seen, ["publish_rate", "friction.mu_c"]);
+}
