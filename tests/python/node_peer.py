@@ -81,6 +81,8 @@ class Peer:
         now = time.time()
         for k, r in self.readers.items():
             for s in r.take(N=500):
+                if type(s).__name__ == "InvalidSample":  # a writer went away
+                    continue
                 self.got[k].append((now, s))
 
     def publish(self, t0, fy=-500.0, fx=0.0, phi=None, moment=(0.0, 0.0, 0.0)):
