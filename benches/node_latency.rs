@@ -28,26 +28,44 @@ fn main() {
         eprintln!("node_latency: not run: {e}");
         return;
     }
-    let secs: f64 = std::env::var("NODE_BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(6.0);
+    let secs: f64 = std::env::var("NODE_BENCH_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(6.0);
     let domain = 70;
     let mut cfg = NodeConfig::new(knee_sim::Params::default());
     cfg.domain_id = domain;
     cfg.stdout_logs = false;
     let stop = cfg.stop.clone();
-    let node = std::thread::spawn(move || knee_sim::node::run(cfg, Box::new(mock_physics::MockPhysics::new())));
+    let node = std::thread::spawn(move || {
+        knee_sim::node::run(cfg, Box::new(mock_physics::MockPhysics::new()))
+    });
 
     let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
-    let mut peer = ctx.new_node(NodeName::new("/", "bench_peer").unwrap(), NodeOptions::new()).unwrap();
+    let mut peer = ctx
+        .new_node(
+            NodeName::new("/", "bench_peer").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
     let sp = peer.spinner().unwrap();
     std::thread::spawn(move || futures::executor::block_on(sp.spin()));
     let q = ros_default();
-    let topic = |p: &mut ros2_client::Node, n: &str, t| p.create_topic(&Name::parse(n).unwrap(), t, &q).unwrap();
+    let topic = |p: &mut ros2_client::Node, n: &str, t| {
+        p.create_topic(&Name::parse(n).unwrap(), t, &q).unwrap()
+    };
     let ft = topic(&mut peer, "/knee/flexion_angle", type_name::<Float64>());
     let lt = topic(&mut peer, "/knee/femur_load", type_name::<WrenchStamped>());
     let pt = topic(&mut peer, "/knee/femur_pose", type_name::<PoseStamped>());
-    let fp = peer.create_publisher::<Float64>(&ft, Some(q.clone())).unwrap();
-    let lp = peer.create_publisher::<WrenchStamped>(&lt, Some(q.clone())).unwrap();
-    let poses = peer.create_subscription::<PoseStamped>(&pt, Some(q.clone())).unwrap();
+    let fp = peer
+        .create_publisher::<Float64>(&ft, Some(q.clone()))
+        .unwrap();
+    let lp = peer
+        .create_publisher::<WrenchStamped>(&lt, Some(q.clone()))
+        .unwrap();
+    let poses = peer
+        .create_subscription::<PoseStamped>(&pt, Some(q.clone()))
+        .unwrap();
     std::thread::sleep(Duration::from_millis(800));
 
     // Inputs at 100 Hz; remember (stamp, wall instant) of each load.
@@ -59,7 +77,10 @@ fn main() {
         while r2.load(Ordering::SeqCst) {
             let ns = wall_now_ns();
             let _ = fp.publish(Float64 { data: 0.4 });
-            let mut w = WrenchStamped { header: Header::new(Time::from_nanos(ns), "tibia"), ..Default::default() };
+            let mut w = WrenchStamped {
+                header: Header::new(Time::from_nanos(ns), "tibia"),
+                ..Default::default()
+            };
             w.wrench.force.y = -800.0;
             let _ = lp.publish(w);
             s2.lock().unwrap().push((ns, Instant::now()));
@@ -90,7 +111,12 @@ fn main() {
     lat.sort_by(f64::total_cmp);
     let pct = |p: f64| lat[((lat.len() as f64 - 1.0) * p).round() as usize];
     println!("node_latency (test-double physics, default rates: pose 200 Hz, pressure 50 Hz; inputs 100 Hz)");
-    println!("  input -> first pose reflecting it: p50 {:.2} ms, p99 {:.2} ms ({} samples)", pct(0.5), pct(0.99), lat.len());
+    println!(
+        "  input -> first pose reflecting it: p50 {:.2} ms, p99 {:.2} ms ({} samples)",
+        pct(0.5),
+        pct(0.99),
+        lat.len()
+    );
     println!(
         "  sustained real-time factor {:.4} ({:.2} s simulated in {:.2} s); physics compute capacity {:.0}x real time",
         summary.sim_time / summary.wall_time,
@@ -98,5 +124,10 @@ fn main() {
         summary.wall_time,
         summary.sim_time / summary.compute_time.max(1e-12)
     );
-    println!("  poses received {} ({:.1} Hz), overruns {}", arrivals.len(), arrivals.len() as f64 / secs, summary.overruns);
+    println!(
+        "  poses received {} ({:.1} Hz), overruns {}",
+        arrivals.len(),
+        arrivals.len() as f64 / secs,
+        summary.overruns
+    );
 }

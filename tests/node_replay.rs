@@ -30,8 +30,15 @@ fn write_bag(path: &std::path::Path) {
             ..Default::default()
         };
         p.pose.position.x = i as f64 * 1e-3;
-        sink.write("/knee/femur_pose", &PoseStamped::type_name(), &PoseStamped::full_definition(), q, ns, &to_cdr(&p).unwrap())
-            .unwrap();
+        sink.write(
+            "/knee/femur_pose",
+            &PoseStamped::type_name(),
+            &PoseStamped::full_definition(),
+            q,
+            ns,
+            &to_cdr(&p).unwrap(),
+        )
+        .unwrap();
         if i % 10 == 0 {
             // A type knee_sim has no struct for: uint32 n, string s (CDR by hand).
             let s = format!("bar {i}");
@@ -40,7 +47,15 @@ fn write_bag(path: &std::path::Path) {
             cdr.extend_from_slice(&((s.len() + 1) as u32).to_le_bytes());
             cdr.extend_from_slice(s.as_bytes());
             cdr.push(0);
-            sink.write("/custom/raw", "foo_msgs/msg/Bar", "uint32 n\nstring s\n", q, ns, &cdr).unwrap();
+            sink.write(
+                "/custom/raw",
+                "foo_msgs/msg/Bar",
+                "uint32 n\nstring s\n",
+                q,
+                ns,
+                &cdr,
+            )
+            .unwrap();
         }
     }
     sink.finish().unwrap();
@@ -51,13 +66,16 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
     if !netns::test_guard("replay_reaches_a_cyclone_subscriber_with_recorded_timing") {
         return;
     }
-    let Some(py) = python_with("cyclonedds") else { return };
+    let Some(py) = python_with("cyclonedds") else {
+        return;
+    };
     let dir = std::env::temp_dir().join(format!("knee_sim_replay_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bag = dir.join("in.mcap");
     write_bag(&bag);
 
-    let script = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/node_replay_peer.py");
+    let script = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/python/node_replay_peer.py");
     let mut child = std::process::Command::new(&py)
         .arg(&script)
         .args(["65", "5"])
@@ -92,7 +110,10 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
     assert_eq!(poses.len(), 100, "every pose arrives");
     for (i, p) in poses.iter().enumerate() {
         let stamp = p[1].as_f64().unwrap();
-        assert!((stamp - (T0 as f64 * 1e-9 + i as f64 * 0.01)).abs() < 1e-6, "stamp {i}");
+        assert!(
+            (stamp - (T0 as f64 * 1e-9 + i as f64 * 0.01)).abs() < 1e-6,
+            "stamp {i}"
+        );
         assert_eq!(p[2], "tibia");
         assert!((p[3].as_f64().unwrap() - i as f64 * 1e-3).abs() < 1e-12);
     }
@@ -106,7 +127,12 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
         assert_eq!(b[2].as_str().unwrap(), format!("bar {}", i * 10));
     }
     // /clock: bag time, increasing, covering the bag.
-    let clock: Vec<f64> = v["clock"].as_array().unwrap().iter().map(|c| c[1].as_f64().unwrap()).collect();
+    let clock: Vec<f64> = v["clock"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c[1].as_f64().unwrap())
+        .collect();
     assert!(clock.len() >= 20, "clock messages {}", clock.len());
     assert!(clock.windows(2).all(|w| w[1] >= w[0]));
     assert!((clock[0] - T0 as f64 * 1e-9).abs() < 0.05);

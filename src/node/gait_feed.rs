@@ -180,7 +180,7 @@ fn finish(path: &Path, feed: &mut GaitFeed) -> Result<()> {
     let mut dts: Vec<f64> = feed.flexion.windows(2).map(|w| w[1].0 - w[0].0).collect();
     dts.sort_by(f64::total_cmp);
     let dt = dts[dts.len() / 2];
-    if !(dt > 0.0) {
+    if dt.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(gait_err(path, 0, "time", "times must increase"));
     }
     feed.period = last + dt;

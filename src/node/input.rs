@@ -405,7 +405,7 @@ mod tests {
     fn spline_interpolates_knots_and_is_c2() {
         let pts: Vec<(f64, f64)> = [0.0, 0.01, 0.025, 0.03, 0.05, 0.07]
             .iter()
-            .map(|&t| (t, (10.0 * t as f64).sin() + 3.0 * t * t))
+            .map(|&t| (t, (10.0 * t).sin() + 3.0 * t * t))
             .collect();
         let s = FlexionSpline::new(&pts);
         let eps = 1e-9;

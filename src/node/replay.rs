@@ -150,7 +150,7 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
     let all = read_bag(path)?;
     let msgs: Vec<&BagMessage> = all
         .iter()
-        .filter(|m| opts.topics.is_empty() || opts.topics.iter().any(|t| *t == m.topic))
+        .filter(|m| opts.topics.is_empty() || opts.topics.contains(&m.topic))
         .collect();
     if msgs.is_empty() {
         return Err(NodeError::Config(format!(
