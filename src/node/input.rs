@@ -403,7 +403,7 @@ mod tests {
 
     #[test]
     fn spline_interpolates_knots_and_is_c2() {
-        let pts: Vec<(f64, f64)> = [0.0, 0.01, 0.025, 0.03, 0.05, 0.07]
+        let pts: Vec<(f64, f64)> = [0.0f64, 0.01, 0.025, 0.03, 0.05, 0.07]
             .iter()
             .map(|&t| (t, (10.0 * t).sin() + 3.0 * t * t))
             .collect();
