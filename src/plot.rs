@@ -428,6 +428,315 @@ where
     Ok(())
 }
 
+// =======================================================================================
+// Maps: values on a plane as coloured cells, with a colour bar
+// =======================================================================================
+
+/// One cell of a [`MapPanel`]: a square of side `size` centred at (`x`, `y`), in the
+/// panel's axis units, coloured by `value`; a non-finite value draws the cell light
+/// grey ("no data", e.g. a node never in contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapCell {
+    /// Horizontal centre.
+    pub x: f64,
+    /// Vertical centre.
+    pub y: f64,
+    /// Side length (same unit as the axes).
+    pub size: f64,
+    /// Value (colour bar unit); NaN = no data.
+    pub value: f64,
+}
+
+/// Text placed at a data position of a map (e.g. "medial" / "lateral").
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapLabel {
+    /// Text.
+    pub text: String,
+    /// Horizontal position (axis unit).
+    pub x: f64,
+    /// Vertical position (axis unit).
+    pub y: f64,
+}
+
+/// A map panel: cells on equal-scaled axes (one unit is as long across as up), a colour
+/// bar with its label (and unit) on the right, text labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapPanel {
+    /// Panel title.
+    pub title: String,
+    /// Horizontal axis (label with unit; its range, if set, is widened to keep the
+    /// aspect ratio).
+    pub x: Axis,
+    /// Vertical axis.
+    pub y: Axis,
+    /// The colour bar's label with its unit, e.g. `"linear wear [mm/Mc]"`.
+    pub colour_label: String,
+    /// Fixed colour range (min, max); `None` fits the finite values (min 0 if all ≥ 0).
+    pub colour_range: Option<(f64, f64)>,
+    /// The cells.
+    pub cells: Vec<MapCell>,
+    /// Text labels.
+    pub labels: Vec<MapLabel>,
+}
+
+impl MapPanel {
+    /// A panel with no cells.
+    pub fn new(
+        title: impl Into<String>,
+        x: Axis,
+        y: Axis,
+        colour_label: impl Into<String>,
+    ) -> Self {
+        MapPanel {
+            title: title.into(),
+            x,
+            y,
+            colour_label: colour_label.into(),
+            colour_range: None,
+            cells: Vec::new(),
+            labels: Vec::new(),
+        }
+    }
+
+    /// The colour range used: the fixed one, else the finite values' range (from 0 when
+    /// none is negative; widened when all values are equal).
+    pub fn value_range(&self) -> (f64, f64) {
+        if let Some(r) = self.colour_range {
+            return r;
+        }
+        value_range(self.cells.iter().map(|c| c.value))
+    }
+}
+
+/// The colour range of a set of values: from min(0, min) to max, widened when flat;
+/// (0, 1) without finite values.
+pub fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let lo = lo.min(0.0);
+    if hi - lo <= 1e-300 {
+        return (lo, lo + 1.0);
+    }
+    (lo, hi)
+}
+
+/// A figure of map panels on a grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapFigure {
+    /// Overall title (empty = none).
+    pub title: String,
+    /// Panels, row by row.
+    pub panels: Vec<MapPanel>,
+    /// Panels per row (≥ 1).
+    pub columns: usize,
+    /// Size of one panel in pixels (colour bar included). Default 720 × 520.
+    pub panel_size: (u32, u32),
+}
+
+impl MapFigure {
+    /// Panels side by side, up to 3 per row.
+    pub fn new(title: impl Into<String>, panels: Vec<MapPanel>) -> MapFigure {
+        let columns = panels.len().clamp(1, 3);
+        MapFigure {
+            title: title.into(),
+            panels,
+            columns,
+            panel_size: (720, 520),
+        }
+    }
+
+    /// Write the figure as PNG to `path`.
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        register_fonts();
+        let io = |m: String| Error::io(path, std::io::Error::other(m));
+        let cols = self.columns.max(1);
+        let rows = self.panels.len().div_ceil(cols).max(1);
+        let title_h = if self.title.is_empty() { 0 } else { 40 };
+        let size = (
+            self.panel_size.0 * cols as u32,
+            self.panel_size.1 * rows as u32 + title_h,
+        );
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
+        let body = if self.title.is_empty() {
+            root.clone()
+        } else {
+            root.titled(&self.title, ("sans-serif", 24))
+                .map_err(|e| io(e.to_string()))?
+        };
+        for (panel, area) in self
+            .panels
+            .iter()
+            .zip(body.split_evenly((rows, cols)).iter())
+        {
+            draw_map_panel(area, panel).map_err(|e| io(e.to_string()))?;
+        }
+        root.present().map_err(|e| io(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// The colour of `t` ∈ [0, 1] on the viridis scale (perceptually uniform, readable in
+/// grey and by colour-blind readers); values outside are clamped.
+pub fn viridis(t: f64) -> RGBColor {
+    const V: [(u8, u8, u8); 11] = [
+        (68, 1, 84),
+        (72, 35, 116),
+        (64, 67, 135),
+        (52, 94, 141),
+        (41, 120, 142),
+        (32, 144, 140),
+        (34, 167, 132),
+        (68, 190, 112),
+        (121, 209, 81),
+        (189, 222, 38),
+        (253, 231, 37),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let f = t * (V.len() - 1) as f64;
+    let i = (f.floor() as usize).min(V.len() - 2);
+    let a = f - i as f64;
+    let mix = |p: u8, q: u8| (p as f64 + a * (q as f64 - p as f64)).round() as u8;
+    let (p, q) = (V[i], V[i + 1]);
+    RGBColor(mix(p.0, q.0), mix(p.1, q.1), mix(p.2, q.2))
+}
+
+/// Grey of "no data" cells.
+pub const NO_DATA: RGBColor = RGBColor(225, 225, 225);
+
+const MAP_MARGIN: u32 = 12;
+const MAP_X_LABELS: u32 = 48;
+const MAP_Y_LABELS: u32 = 64;
+const BAR_WIDTH: u32 = 130;
+
+/// Data ranges widened so that one unit has the same length on both axes in a plotting
+/// area of `w` × `h` pixels.
+pub fn equal_aspect(x: (f64, f64), y: (f64, f64), w: u32, h: u32) -> ((f64, f64), (f64, f64)) {
+    let (dx, dy) = ((x.1 - x.0).max(1e-300), (y.1 - y.0).max(1e-300));
+    let (w, h) = (w.max(1) as f64, h.max(1) as f64);
+    if dx / w > dy / h {
+        let want = dx / w * h;
+        let c = 0.5 * (y.0 + y.1);
+        (x, (c - 0.5 * want, c + 0.5 * want))
+    } else {
+        let want = dy / h * w;
+        let c = 0.5 * (x.0 + x.1);
+        ((c - 0.5 * want, c + 0.5 * want), y)
+    }
+}
+
+fn draw_map_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &MapPanel,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let body = area.titled(&p.title, ("sans-serif", 20))?;
+    let (w, _) = body.dim_in_pixel();
+    let (map_area, bar_area) = body.split_horizontally(w.saturating_sub(BAR_WIDTH));
+    let (mw, mh) = map_area.dim_in_pixel();
+    let plot_w = mw.saturating_sub(2 * MAP_MARGIN + MAP_Y_LABELS);
+    let plot_h = mh.saturating_sub(2 * MAP_MARGIN + MAP_X_LABELS);
+    // data extent of the cells (with half a cell and 4 % padding)
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for c in &p.cells {
+        x0 = x0.min(c.x - 0.5 * c.size);
+        x1 = x1.max(c.x + 0.5 * c.size);
+        y0 = y0.min(c.y - 0.5 * c.size);
+        y1 = y1.max(c.y + 0.5 * c.size);
+    }
+    for l in &p.labels {
+        x0 = x0.min(l.x);
+        x1 = x1.max(l.x);
+        y0 = y0.min(l.y);
+        y1 = y1.max(l.y);
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let (px, py) = (0.04 * (x1 - x0), 0.04 * (y1 - y0));
+    let xr = p.x.range.unwrap_or((x0 - px, x1 + px));
+    let yr = p.y.range.unwrap_or((y0 - py, y1 + py));
+    let (xr, yr) = equal_aspect(xr, yr, plot_w, plot_h);
+    let (vmin, vmax) = p.value_range();
+    let span = (vmax - vmin).max(1e-300);
+    let mut chart = ChartBuilder::on(&map_area)
+        .margin(MAP_MARGIN)
+        .x_label_area_size(MAP_X_LABELS)
+        .y_label_area_size(MAP_Y_LABELS)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(p.x.label.as_str())
+        .y_desc(p.y.label.as_str())
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 13))
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
+        .draw()?;
+    chart.draw_series(p.cells.iter().map(|c| {
+        let colour = if c.value.is_finite() {
+            viridis((c.value - vmin) / span)
+        } else {
+            NO_DATA
+        };
+        let h = 0.5 * c.size;
+        Rectangle::new([(c.x - h, c.y - h), (c.x + h, c.y + h)], colour.filled())
+    }))?;
+    let font = ("sans-serif", 17).into_font().color(&BLACK);
+    let style = TextStyle::from(font).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    chart.draw_series(
+        p.labels
+            .iter()
+            .map(|l| Text::new(l.text.clone(), (l.x, l.y), style.clone())),
+    )?;
+    // colour bar: a column of bands with the value axis on the right
+    let mut bar = ChartBuilder::on(&bar_area)
+        .margin_top(MAP_MARGIN)
+        .margin_bottom(MAP_MARGIN + MAP_X_LABELS)
+        .margin_left(8)
+        .margin_right(4)
+        .set_label_area_size(LabelAreaPosition::Right, BAR_WIDTH - 40)
+        .build_cartesian_2d(0.0..1.0, vmin..vmax)?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(p.colour_label.as_str())
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .y_label_formatter(&|v| tick_label(*v))
+        .draw()?;
+    let bands = 128;
+    bar.draw_series((0..bands).map(|i| {
+        let a = vmin + span * i as f64 / bands as f64;
+        let b = vmin + span * (i + 1) as f64 / bands as f64;
+        let colour = viridis((i as f64 + 0.5) / bands as f64);
+        Rectangle::new([(0.0, a), (1.0, b)], colour.filled())
+    }))?;
+    bar.draw_series(std::iter::once(Rectangle::new(
+        [(0.0, vmin), (1.0, vmax)],
+        BLACK.stroke_width(1),
+    )))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -473,6 +782,65 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
         assert!(bytes.len() > 1000);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn viridis_ends_and_equal_aspect() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(2.0), viridis(1.0));
+        // 10 × 2 data units in 400 × 400 px: y widened to 10 units around its centre
+        let (x, y) = equal_aspect((0.0, 10.0), (4.0, 6.0), 400, 400);
+        assert_eq!(x, (0.0, 10.0));
+        assert!(
+            (y.0 + 0.0).abs() < 1e-12 && (y.1 - 10.0).abs() < 1e-12,
+            "{y:?}"
+        );
+        let (x, y) = equal_aspect((0.0, 1.0), (0.0, 4.0), 200, 400);
+        assert_eq!(y, (0.0, 4.0));
+        assert!(
+            (x.0 + 0.5).abs() < 1e-12 && (x.1 - 1.5).abs() < 1e-12,
+            "{x:?}"
+        );
+        assert_eq!(value_range([f64::NAN, 2.0, 5.0].into_iter()), (0.0, 5.0));
+        assert_eq!(value_range([-1.0, 2.0].into_iter()), (-1.0, 2.0));
+        assert_eq!(value_range([3.0].into_iter()), (0.0, 3.0));
+        assert_eq!(value_range(std::iter::empty()), (0.0, 1.0));
+    }
+
+    #[test]
+    fn writes_a_map_png_with_a_colour_bar() {
+        let dir = std::env::temp_dir().join(format!("knee_sim_map_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("m.png");
+        let mut p = MapPanel::new(
+            "map",
+            Axis::linear("Z [mm]"),
+            Axis::linear("X [mm]"),
+            "w [mm]",
+        );
+        for i in 0..40 {
+            for j in 0..20 {
+                let v = if i < 5 { f64::NAN } else { (i * j) as f64 };
+                p.cells.push(MapCell {
+                    x: i as f64,
+                    y: j as f64,
+                    size: 1.0,
+                    value: v,
+                });
+            }
+        }
+        p.labels.push(MapLabel {
+            text: "medial".into(),
+            x: 5.0,
+            y: 22.0,
+        });
+        MapFigure::new("maps", vec![p.clone(), p])
+            .write_png(&path)
+            .unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -32,8 +32,8 @@ use crate::gait::GaitParams;
 use crate::geometry::GeometryParams;
 use crate::integrator::IntegratorParams;
 use crate::ligament::LigamentParams;
-use crate::wear::WearParams;
 use crate::record::RecordParams;
+use crate::wear::WearParams;
 
 /// A section of the parameter tree: deserialisable, with a default, and able to check
 /// its own ranges. `prefix` is the section's dotted name (`"friction"`), used to name

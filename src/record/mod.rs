@@ -12,6 +12,8 @@
 //!   [`RawMessage::decode`] into the [`crate::msgs`] types.
 //! - [`info()`]: what `knee_sim info` prints, like `ros2 bag info`.
 //! - [`recover()`]: `knee_sim info --recover`: the intact part of a damaged file.
+//! - [`record_wear_cycle`] / [`read_wear_cycles`]: per-cycle wear data (grid nodes and
+//!   accumulators) as MCAP attachments, for `knee_sim wear`.
 
 mod bag;
 mod info;
@@ -19,6 +21,7 @@ mod qos;
 mod reader;
 mod recover;
 mod scan;
+mod wear_store;
 mod writer;
 
 use serde::{Deserialize, Serialize};
@@ -32,6 +35,11 @@ pub use qos::{Durability, History, Qos, Reliability};
 pub use reader::{ChannelInfo, RawMessage, Reader, SchemaInfo};
 pub use recover::{recover, Dropped, RecoverReport};
 pub use scan::MAGIC;
+pub use wear_store::{
+    decode_wear_cycle, encode_wear_cycle, read_wear_cycles, record_wear_cycle,
+    wear_attachment_name, WearCycle, WearRecording, WEAR_ATTACHMENT_PREFIX, WEAR_FORMAT,
+    WEAR_FORMAT_VERSION, WEAR_MEDIA_TYPE,
+};
 pub use writer::{Channel, RawChannel, RecordOptions, RecordStats, Recorder, TopicStats};
 
 use crate::error::Result;

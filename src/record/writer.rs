@@ -194,6 +194,13 @@ enum Cmd {
         publish_time: u64,
         data: Vec<u8>,
     },
+    Attachment {
+        log_time: u64,
+        name: String,
+        media_type: String,
+        data: Vec<u8>,
+        done: SyncSender<std::result::Result<(), String>>,
+    },
     Flush,
     Close,
 }
@@ -437,6 +444,33 @@ impl Recorder {
         }
     }
 
+    /// Store a file inside the recording as an MCAP attachment (`name`, `media_type`,
+    /// log and create time `log_time_ns`), written between chunks. Unlike messages it is
+    /// never dropped: the call waits until the writer has written it, and fails if the
+    /// writer cannot. Used for data that is not a ROS message (per-cycle wear data).
+    pub fn attach(
+        &self,
+        log_time_ns: u64,
+        name: &str,
+        media_type: &str,
+        data: Vec<u8>,
+    ) -> Result<()> {
+        let (done, wait) = mpsc::sync_channel(1);
+        let cmd = Cmd::Attachment {
+            log_time: log_time_ns,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data,
+            done,
+        };
+        self.sender()?.send(cmd).map_err(|_| self.stopped())?;
+        match wait.recv() {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(why)) => Err(record_err(&self.file, format!("attachment {name}: {why}"))),
+            Err(_) => Err(self.stopped()),
+        }
+    }
+
     /// Ask the writer to close the open chunk now (it stays non-blocking: if the queue
     /// is full the request is skipped).
     pub fn flush(&self) -> Result<()> {
@@ -630,6 +664,32 @@ fn writer_thread(
                 *s.per_channel.entry(id).or_insert(0) += 1;
                 s.start_ns = Some(s.start_ns.map_or(log_time, |t| t.min(log_time)));
                 s.end_ns = Some(s.end_ns.map_or(log_time, |t| t.max(log_time)));
+            }
+            Cmd::Attachment {
+                log_time,
+                name,
+                media_type,
+                data,
+                done,
+            } => {
+                // `attach` closes the open chunk first; the attachment is a top-level
+                // record, so a crash after it never loses it.
+                let r = w.attach(&mcap::Attachment {
+                    log_time,
+                    create_time: log_time,
+                    name,
+                    media_type,
+                    data: std::borrow::Cow::Owned(data),
+                });
+                // and on disk before the caller goes on
+                let r = r.and_then(|()| w.flush());
+                chunk_start = None;
+                definitions_pending = false;
+                let failed = r.as_ref().err().map(|e| e.to_string());
+                let _ = done.send(r.map_err(|e| e.to_string()));
+                if let Some(why) = failed {
+                    return Err(record_err(file, why));
+                }
             }
             Cmd::Flush => {
                 w.flush().map_err(err)?;
