@@ -30,6 +30,7 @@ pub mod params;
 pub mod plot;
 pub mod record;
 pub mod sim;
+pub mod study;
 pub mod wear;
 
 pub use error::{Error, Result};

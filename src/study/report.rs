@@ -1,0 +1,1290 @@
+//! The study report: `report.md` with the tables in the paper's layouts and the figures
+//! embedded, one CSV per table, one PNG per figure, `summary.json`, and per case the
+//! node CSV and the trajectory CSV of the steady cycle (under `cases/`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::case::{AccelerationSample, CaseOutput, CycleSpec};
+use super::run::{CaseResult, StudyRun};
+use super::spec::{
+    Case, ContactTable, CurveFigureSpec, DamageTable, FftSpec, FigureSpec, MapFigureSpec,
+    MapQuantity, Method, MomentAxis, Signal, Study, TableSpec, WearTable, WindowName,
+};
+use super::wear_report::{map_panel, write_node_csv, CreepJson, MethodsJson};
+use crate::analysis::{self, Spectrum, Window};
+use crate::error::{Error, Result};
+use crate::plot::{self, Axis, Figure, Legend, LinePlot, MapFigure, Series};
+
+/// Standard gravity used for body weight (1 BW = `gait.body_weight` · g) [m/s²].
+pub const G: f64 = 9.81;
+
+/// A table in two forms: Markdown (the paper's layout, rounded) and CSV (one value per
+/// column, full precision, units in the header).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    /// File name without extension.
+    pub id: String,
+    /// Caption.
+    pub title: String,
+    /// Markdown header.
+    pub md_header: Vec<String>,
+    /// Markdown rows.
+    pub md_rows: Vec<Vec<String>>,
+    /// CSV header.
+    pub csv_header: Vec<String>,
+    /// CSV rows.
+    pub csv_rows: Vec<Vec<String>>,
+    /// Lines printed under the Markdown table.
+    pub notes: Vec<String>,
+}
+
+impl Table {
+    /// The Markdown table (with notes).
+    pub fn markdown(&self) -> String {
+        let esc = |s: &str| s.replace('|', "\\|");
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "| {} |",
+            self.md_header
+                .iter()
+                .map(|h| esc(h))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        let _ = writeln!(
+            s,
+            "|{}|",
+            self.md_header
+                .iter()
+                .map(|_| "---")
+                .collect::<Vec<_>>()
+                .join("|")
+        );
+        for r in &self.md_rows {
+            let _ = writeln!(
+                s,
+                "| {} |",
+                r.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | ")
+            );
+        }
+        for n in &self.notes {
+            let _ = writeln!(s, "\n{n}");
+        }
+        s
+    }
+
+    /// The CSV text.
+    pub fn csv(&self) -> String {
+        let q = |c: &str| {
+            if c.contains([',', '"', '\n']) {
+                format!("\"{}\"", c.replace('"', "\"\""))
+            } else {
+                c.to_string()
+            }
+        };
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{}",
+            self.csv_header
+                .iter()
+                .map(|c| q(c))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        for r in &self.csv_rows {
+            let _ = writeln!(
+                s,
+                "{}",
+                r.iter().map(|c| q(c)).collect::<Vec<_>>().join(",")
+            );
+        }
+        s
+    }
+}
+
+/// `v` with 3 significant digits (exponent form outside 1e-3 … 1e5).
+pub fn sig3(v: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let digits = (2 - a.log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        v.to_string()
+    } else {
+        String::new()
+    }
+}
+
+/// What the study's tables and figures are made of: its cases with their results.
+struct Ctx<'a> {
+    study: &'a Study,
+    run: &'a StudyRun,
+}
+
+impl<'a> Ctx<'a> {
+    fn result(&self, case: &Case) -> &'a CaseResult {
+        let i = self
+            .study
+            .cases
+            .iter()
+            .position(|c| c.name == case.name)
+            .expect("case of this study");
+        &self.run.results[i]
+    }
+
+    /// Selected cases that succeeded, and the names of those that failed.
+    fn ok_cases(&self, list: Option<&[String]>) -> (Vec<(&'a Case, &'a CaseOutput)>, Vec<String>) {
+        let mut ok = Vec::new();
+        let mut failed = Vec::new();
+        for c in self.study.select(list) {
+            match self.result(c).output() {
+                Some(o) => ok.push((c, o)),
+                None => failed.push(c.name.clone()),
+            }
+        }
+        (ok, failed)
+    }
+}
+
+fn failed_note(failed: &[String]) -> Option<String> {
+    (!failed.is_empty()).then(|| {
+        format!(
+            "Not shown (the case failed, see *Runs*): {}.",
+            failed.join(", ")
+        )
+    })
+}
+
+/// The `runs` table every report starts with.
+fn runs_table(ctx: &Ctx) -> Table {
+    let mut t = Table {
+        id: "runs".into(),
+        title: "Runs".into(),
+        md_header: [
+            "Case",
+            "Parameters",
+            "Status",
+            "Cycles",
+            "Last Δ trajectory (µm)",
+            "Peak medial F (N)",
+            "Peak lateral F (N)",
+            "Peak pressure (MPa)",
+            "Nodes",
+            "Sim time (s)",
+            "Wall time (s)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        csv_header: [
+            "case",
+            "parameters",
+            "status",
+            "error",
+            "cycles",
+            "reached_steady",
+            "trajectory_change_m",
+            "peak_medial_force_n",
+            "peak_lateral_force_n",
+            "peak_max_pressure_pa",
+            "nodes",
+            "sim_time_s",
+            "wall_time_s",
+            "steps_accepted",
+            "steps_rejected",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    for (c, r) in ctx.study.cases.iter().zip(&ctx.run.results) {
+        let params = c
+            .overrides
+            .iter()
+            .map(|(k, v)| format!("{k}={}", super::spec::value_text(v)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        match &r.outcome {
+            Ok(o) => {
+                let last = o.cycles.last().copied().unwrap_or_default();
+                let steady = ctx.study.cycles.reached_steady(&o.cycles);
+                let status = match ctx.study.cycles {
+                    CycleSpec::Steady { .. } if !steady => "ok (not steady)",
+                    _ => "ok",
+                };
+                t.md_rows.push(vec![
+                    c.name.clone(),
+                    params.clone(),
+                    status.into(),
+                    o.cycles.len().to_string(),
+                    last.trajectory_change_m
+                        .map_or("–".into(), |d| sig3(d * 1e6)),
+                    format!("{:.1}", last.peak_medial_force_n),
+                    format!("{:.1}", last.peak_lateral_force_n),
+                    sig3(last.peak_max_pressure_pa * 1e-6),
+                    o.wear_nodes.len().to_string(),
+                    sig3(o.sim_time_s),
+                    sig3(r.wall_time_s),
+                ]);
+                t.csv_rows.push(vec![
+                    c.name.clone(),
+                    params,
+                    "ok".into(),
+                    String::new(),
+                    o.cycles.len().to_string(),
+                    steady.to_string(),
+                    last.trajectory_change_m.map_or(String::new(), num),
+                    num(last.peak_medial_force_n),
+                    num(last.peak_lateral_force_n),
+                    num(last.peak_max_pressure_pa),
+                    o.wear_nodes.len().to_string(),
+                    num(o.sim_time_s),
+                    num(r.wall_time_s),
+                    o.steps_accepted.to_string(),
+                    o.steps_rejected.to_string(),
+                ]);
+            }
+            Err(e) => {
+                t.md_rows.push(vec![
+                    c.name.clone(),
+                    params.clone(),
+                    format!("**failed**: {e}"),
+                    "–".into(),
+                    "–".into(),
+                    "–".into(),
+                    "–".into(),
+                    "–".into(),
+                    "–".into(),
+                    "–".into(),
+                    sig3(r.wall_time_s),
+                ]);
+                let mut row = vec![c.name.clone(), params, "failed".into(), e.clone()];
+                row.extend(std::iter::repeat_n(String::new(), 8));
+                row.push(num(r.wall_time_s));
+                row.extend([String::new(), String::new()]);
+                t.csv_rows.push(row);
+            }
+        }
+    }
+    t
+}
+
+/// Paper Table 5: per case W.D. medial/lateral and V.W. for methods i, ii, iii.
+fn wear_methods_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
+    let (ok, failed) = ctx.ok_cases(list);
+    let mut t = Table {
+        title: "Wear by method: wear depth W.D. medial/lateral (mm/Mc), volumetric wear \
+                V.W. (mm³/Mc)"
+            .into(),
+        md_header: vec!["Model".into()],
+        csv_header: vec!["case".into()],
+        ..Default::default()
+    };
+    for m in Method::ALL {
+        t.md_header.push(format!("Method {} W.D.", m.name()));
+        t.md_header.push(format!("Method {} V.W.", m.name()));
+        for col in [
+            "medial_linear_mm_per_mc",
+            "lateral_linear_mm_per_mc",
+            "volumetric_mm3_per_mc",
+        ] {
+            t.csv_header.push(format!("{}_{col}", m.name()));
+        }
+    }
+    for (c, o) in ok {
+        let mut md = vec![c.name.clone()];
+        let mut csv = vec![c.name.clone()];
+        for m in Method::ALL {
+            let s = &o.damage.methods[m.index()];
+            md.push(format!(
+                "{}/{}",
+                sig3(s.medial_mm_per_mc()),
+                sig3(s.lateral_mm_per_mc())
+            ));
+            md.push(sig3(s.volumetric_mm3_per_mc()));
+            csv.extend([
+                num(s.medial_mm_per_mc()),
+                num(s.lateral_mm_per_mc()),
+                num(s.volumetric_mm3_per_mc()),
+            ]);
+        }
+        t.md_rows.push(md);
+        t.csv_rows.push(csv);
+    }
+    t.notes.extend(failed_note(&failed));
+    t
+}
+
+fn param_text(case: &Case, key: &str) -> String {
+    case.params
+        .to_flat()
+        .into_iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| super::spec::value_text(&v))
+        .unwrap_or_default()
+}
+
+/// Paper Tables 6–7: parameter columns, one method's linear (medial, lateral) and
+/// volumetric wear rates.
+fn wear_table(ctx: &Ctx, w: &WearTable) -> Table {
+    let (ok, failed) = ctx.ok_cases(w.cases.as_deref());
+    let mut t = Table {
+        title: format!("Wear rates, method {}", w.method.name()),
+        md_header: vec!["Case".into()],
+        csv_header: vec!["case".into()],
+        ..Default::default()
+    };
+    for c in &w.columns {
+        t.md_header.push(c.clone());
+        t.csv_header.push(c.clone());
+    }
+    t.md_header.extend(
+        [
+            "Medial linear wear rate (mm/Mc)",
+            "Lateral linear wear rate (mm/Mc)",
+            "Volumetric wear rate (mm³/Mc)",
+        ]
+        .map(String::from),
+    );
+    t.csv_header.extend(
+        [
+            "medial_linear_mm_per_mc",
+            "lateral_linear_mm_per_mc",
+            "volumetric_mm3_per_mc",
+        ]
+        .map(String::from),
+    );
+    for (c, o) in ok {
+        let s = &o.damage.methods[w.method.index()];
+        let cols: Vec<String> = w.columns.iter().map(|k| param_text(c, k)).collect();
+        let mut md = vec![c.name.clone()];
+        md.extend(cols.iter().cloned());
+        md.extend([
+            sig3(s.medial_mm_per_mc()),
+            sig3(s.lateral_mm_per_mc()),
+            sig3(s.volumetric_mm3_per_mc()),
+        ]);
+        let mut csv = vec![c.name.clone()];
+        csv.extend(cols);
+        csv.extend([
+            num(s.medial_mm_per_mc()),
+            num(s.lateral_mm_per_mc()),
+            num(s.volumetric_mm3_per_mc()),
+        ]);
+        t.md_rows.push(md);
+        t.csv_rows.push(csv);
+    }
+    t.notes.extend(failed_note(&failed));
+    t
+}
+
+/// Damage depth (wear × service cycles + creep) and creep, per method and condyle.
+fn damage_table(ctx: &Ctx, d: &DamageTable) -> Table {
+    let (ok, failed) = ctx.ok_cases(d.cases.as_deref());
+    let methods = d.methods.clone().unwrap_or(Method::ALL.to_vec());
+    let cycles = ok.first().map_or(5e6, |(_, o)| o.damage.cycles);
+    let mut t = Table {
+        title: format!(
+            "Damage depth (wear + creep) after {} cycles",
+            plot::tick_label(cycles)
+        ),
+        md_header: vec!["Case".into()],
+        csv_header: vec!["case".into(), "service_cycles".into()],
+        ..Default::default()
+    };
+    for m in &methods {
+        t.md_header
+            .push(format!("Damage {} medial/lateral (mm)", m.name()));
+        t.csv_header.push(format!("{}_medial_damage_mm", m.name()));
+        t.csv_header.push(format!("{}_lateral_damage_mm", m.name()));
+    }
+    t.md_header.push("Max creep medial/lateral (mm)".into());
+    t.csv_header
+        .extend(["medial_max_creep_mm", "lateral_max_creep_mm"].map(String::from));
+    for (c, o) in ok {
+        let mut md = vec![c.name.clone()];
+        let mut csv = vec![c.name.clone(), num(o.damage.cycles)];
+        for m in &methods {
+            let s = &o.damage.methods[m.index()];
+            md.push(format!(
+                "{}/{}",
+                sig3(s.medial_damage * 1e3),
+                sig3(s.lateral_damage * 1e3)
+            ));
+            csv.push(num(s.medial_damage * 1e3));
+            csv.push(num(s.lateral_damage * 1e3));
+        }
+        md.push(format!(
+            "{}/{}",
+            sig3(o.damage.max_creep[0] * 1e3),
+            sig3(o.damage.max_creep[1] * 1e3)
+        ));
+        csv.push(num(o.damage.max_creep[0] * 1e3));
+        csv.push(num(o.damage.max_creep[1] * 1e3));
+        t.md_rows.push(md);
+        t.csv_rows.push(csv);
+    }
+    t.notes.extend(failed_note(&failed));
+    t
+}
+
+fn moment_component(m: &[f64; 3], axis: MomentAxis) -> f64 {
+    match axis {
+        MomentAxis::X => m[0],
+        MomentAxis::Y => m[1],
+        MomentAxis::Z => m[2],
+        MomentAxis::Norm => (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt(),
+    }
+}
+
+fn norm3(v: &[f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Paper Table 3: per condyle contact force (%BW), moment and max pressure at phases.
+fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
+    let (ok, failed) = ctx.ok_cases(ct.cases.as_deref());
+    let axis = match ct.moment_axis {
+        MomentAxis::X => "M_x",
+        MomentAxis::Y => "M_y",
+        MomentAxis::Z => "M_z",
+        MomentAxis::Norm => "|M|",
+    };
+    let cm_unit = if ct.body_height_m.is_some() {
+        "%BW·BH"
+    } else {
+        "N·m"
+    };
+    let mut t = Table {
+        title: "Contact per condyle at phases of the gait cycle".into(),
+        md_header: vec![
+            "Case".into(),
+            "Element size (mm)/number".into(),
+            "Medial CF (%BW)".into(),
+            "Lateral CF (%BW)".into(),
+            format!("Medial CM {axis} ({cm_unit})"),
+            format!("Lateral CM {axis} ({cm_unit})"),
+            "Medial max. CP (MPa)".into(),
+            "Lateral max. CP (MPa)".into(),
+            "Gait percentage".into(),
+            "Peak no.".into(),
+        ],
+        csv_header: [
+            "case",
+            "peak",
+            "phase",
+            "t_s",
+            "mesh_size_m",
+            "nodes",
+            "medial_force_n",
+            "lateral_force_n",
+            "medial_force_pct_bw",
+            "lateral_force_pct_bw",
+            "medial_moment_nm",
+            "lateral_moment_nm",
+            "medial_max_pressure_pa",
+            "lateral_max_pressure_pa",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    let ordinal = |k: usize| match k {
+        1 => "1st".to_string(),
+        2 => "2nd".to_string(),
+        3 => "3rd".to_string(),
+        k => format!("{k}th"),
+    };
+    let mut missing = Vec::new();
+    for (k, &phase) in ct.phases.iter().enumerate() {
+        for (c, o) in &ok {
+            let Some(p) = o.probes.iter().find(|p| p.phase == phase) else {
+                if !missing.contains(&c.name) {
+                    missing.push(c.name.clone());
+                }
+                continue;
+            };
+            let bw = c.params.gait.body_weight * G;
+            let [m, l] = &p.condyles;
+            let (fm, fl) = (norm3(&m.force_n), norm3(&l.force_n));
+            let (mm, ml) = (
+                moment_component(&m.moment_nm, ct.moment_axis),
+                moment_component(&l.moment_nm, ct.moment_axis),
+            );
+            let cm = |v: f64| match ct.body_height_m {
+                Some(h) => v / (bw * h) * 100.0,
+                None => v,
+            };
+            t.md_rows.push(vec![
+                c.name.clone(),
+                format!(
+                    "{}/{}",
+                    plot::tick_label(c.params.contact.mesh_size * 1e3),
+                    o.wear_nodes.len()
+                ),
+                format!("{:.1}", fm / bw * 100.0),
+                format!("{:.1}", fl / bw * 100.0),
+                sig3(cm(mm)),
+                sig3(cm(ml)),
+                format!("{:.2}", m.max_pressure_pa * 1e-6),
+                format!("{:.2}", l.max_pressure_pa * 1e-6),
+                format!("{}%", plot::tick_label(phase * 100.0)),
+                ordinal(k + 1),
+            ]);
+            t.csv_rows.push(vec![
+                c.name.clone(),
+                (k + 1).to_string(),
+                num(phase),
+                num(p.t),
+                num(c.params.contact.mesh_size),
+                o.wear_nodes.len().to_string(),
+                num(fm),
+                num(fl),
+                num(fm / bw * 100.0),
+                num(fl / bw * 100.0),
+                num(mm),
+                num(ml),
+                num(m.max_pressure_pa),
+                num(l.max_pressure_pa),
+            ]);
+        }
+    }
+    t.notes.push(format!(
+        "CF: contact force magnitude per condyle in % body weight (BW = gait.body_weight · \
+         {G} m/s²); CM: contact moment about the femur origin, component {axis}{}; CP: \
+         contact pressure.",
+        if ct.body_height_m.is_some() {
+            ", in % BW × body height"
+        } else {
+            ", in N·m"
+        }
+    ));
+    if !missing.is_empty() {
+        t.notes.push(format!(
+            "No contact snapshot returned for: {}.",
+            missing.join(", ")
+        ));
+    }
+    t.notes.extend(failed_note(&failed));
+    t
+}
+
+/// The spectrum of a case's femur acceleration, with its peaks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AccelerationSpectrum {
+    /// The amplitude spectrum (frequency [Hz], amplitude [m/s²]).
+    pub spectrum: Spectrum,
+    /// The highest peaks in [min_freq, max_freq] (frequency [Hz], amplitude [m/s²]),
+    /// highest first.
+    pub peaks: Vec<(f64, f64)>,
+    /// RMS of the resampled signal about its mean [m/s²].
+    pub rms: f64,
+    /// Median spacing of the input samples [s] (the integrator's step: content above
+    /// 1/(2·step) is not resolved).
+    pub median_step_s: f64,
+    /// Resampled points.
+    pub samples: usize,
+}
+
+/// Resample the chosen acceleration signal uniformly at `fft.rate_hz`, window it and
+/// take its amplitude spectrum. None with fewer than 16 samples.
+pub fn acceleration_spectrum(
+    acc: &[AccelerationSample],
+    fft: &FftSpec,
+) -> Option<AccelerationSpectrum> {
+    if acc.len() < 16 {
+        return None;
+    }
+    let t: Vec<f64> = acc.iter().map(|s| s.t).collect();
+    let v: Vec<f64> = acc
+        .iter()
+        .map(|s| match fft.signal {
+            Signal::Magnitude => norm3(&s.a),
+            Signal::X => s.a[0],
+            Signal::Y => s.a[1],
+            Signal::Z => s.a[2],
+        })
+        .collect();
+    let x = analysis::resample_uniform(&t, &v, fft.rate_hz);
+    if x.len() < 16 {
+        return None;
+    }
+    let window = match fft.window {
+        WindowName::Hann => Window::Hann,
+        WindowName::Rectangular => Window::Rectangular,
+    };
+    let spectrum = analysis::spectrum(&x, fft.rate_hz, window);
+    let max_f = fft.max_freq_hz.unwrap_or(fft.rate_hz / 2.0);
+    let mut peaks = analysis::peaks(&spectrum, usize::MAX, fft.min_freq_hz);
+    peaks.retain(|p| p.0 <= max_f);
+    peaks.truncate(fft.peaks);
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let rms = (x.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dt.sort_by(f64::total_cmp);
+    let median_step_s = dt[dt.len() / 2];
+    Some(AccelerationSpectrum {
+        spectrum,
+        peaks,
+        rms,
+        median_step_s,
+        samples: x.len(),
+    })
+}
+
+/// Dominant frequencies of the femur acceleration (paper Figure 7).
+fn vibration_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
+    let fft = &ctx.study.fft;
+    let (ok, failed) = ctx.ok_cases(list);
+    let mut t = Table {
+        title: "Friction-induced vibration: peaks of the femur-acceleration spectrum".into(),
+        md_header: vec!["Case".into()],
+        csv_header: vec!["case".into()],
+        ..Default::default()
+    };
+    for k in 1..=fft.peaks {
+        t.md_header.push(format!("Peak {k}: kHz (m/s²)"));
+        t.csv_header.push(format!("peak{k}_hz"));
+        t.csv_header.push(format!("peak{k}_amplitude_mps2"));
+    }
+    t.md_header
+        .extend(["RMS (m/s²)", "Median step (µs)"].map(String::from));
+    t.csv_header
+        .extend(["rms_mps2", "median_step_s", "samples"].map(String::from));
+    let mut none = Vec::new();
+    for (c, o) in ok {
+        let Some(s) = acceleration_spectrum(&o.acceleration, fft) else {
+            none.push(c.name.clone());
+            continue;
+        };
+        let mut md = vec![c.name.clone()];
+        let mut csv = vec![c.name.clone()];
+        for k in 0..fft.peaks {
+            match s.peaks.get(k) {
+                Some(&(f, a)) => {
+                    md.push(format!("{:.2} ({})", f * 1e-3, sig3(a)));
+                    csv.push(num(f));
+                    csv.push(num(a));
+                }
+                None => {
+                    md.push("–".into());
+                    csv.extend([String::new(), String::new()]);
+                }
+            }
+        }
+        md.push(sig3(s.rms));
+        md.push(sig3(s.median_step_s * 1e6));
+        csv.extend([num(s.rms), num(s.median_step_s), s.samples.to_string()]);
+        t.md_rows.push(md);
+        t.csv_rows.push(csv);
+    }
+    t.notes.push(format!(
+        "Signal: {} of the femur-origin acceleration over the last cycle, resampled at {} Hz, \
+         {} window; peaks above {} Hz. Content above 1/(2 × median step) is not resolved.",
+        match fft.signal {
+            Signal::Magnitude => "magnitude |Ẍ|",
+            Signal::X => "component Ẍ_x",
+            Signal::Y => "component Ẍ_y",
+            Signal::Z => "component Ẍ_z",
+        },
+        plot::tick_label(fft.rate_hz),
+        match fft.window {
+            WindowName::Hann => "Hann",
+            WindowName::Rectangular => "rectangular",
+        },
+        plot::tick_label(fft.min_freq_hz)
+    ));
+    if !none.is_empty() {
+        t.notes.push(format!(
+            "No acceleration samples returned for: {}.",
+            none.join(", ")
+        ));
+    }
+    t.notes.extend(failed_note(&failed));
+    t
+}
+
+fn letter(i: usize) -> String {
+    let l = (b'a' + (i % 26) as u8) as char;
+    format!("({l})")
+}
+
+fn wear_map_figure(ctx: &Ctx, f: &MapFigureSpec) -> (Option<MapFigure>, Vec<String>) {
+    let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
+    let unit = f.unit();
+    let mut panels = Vec::new();
+    let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
+    for (i, (c, o)) in ok.iter().enumerate() {
+        if o.wear_nodes.is_empty() || o.damage.nodes.len() != o.wear_nodes.len() {
+            notes.push(format!("{}: no wear nodes returned.", c.name));
+            continue;
+        }
+        panels.push(map_panel(
+            &format!("{} {}", letter(i), c.name),
+            &o.wear_nodes,
+            &o.damage,
+            f.quantity,
+            f.method,
+            unit,
+        ));
+    }
+    if panels.is_empty() {
+        return (None, notes);
+    }
+    if f.shared_scale {
+        let r = plot::value_range(panels.iter().flat_map(|p| p.cells.iter().map(|c| c.value)));
+        for p in &mut panels {
+            p.colour_range = Some(r);
+        }
+    }
+    let title = f.title.clone().unwrap_or_else(|| match f.quantity {
+        MapQuantity::Wear => format!("Linear wear, method {}", f.method.name()),
+        MapQuantity::Damage => format!("Damage (wear, method {} + creep)", f.method.name()),
+        MapQuantity::Creep => "Creep".into(),
+        MapQuantity::CrossShear => "Cross-shear ratio".into(),
+    });
+    let mut fig = MapFigure::new(title, panels);
+    fig.columns = f.columns.min(fig.panels.len()).max(1);
+    (Some(fig), notes)
+}
+
+fn curves_missing(ok: &[(&Case, &CaseOutput)]) -> Vec<String> {
+    ok.iter()
+        .filter(|(_, o)| o.trajectory.is_empty())
+        .map(|(c, _)| c.name.clone())
+        .collect()
+}
+
+fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
+    let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
+    let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
+    let missing = curves_missing(&ok);
+    if !missing.is_empty() {
+        notes.push(format!(
+            "No trajectory returned for: {}.",
+            missing.join(", ")
+        ));
+    }
+    let ok: Vec<_> = ok
+        .into_iter()
+        .filter(|(_, o)| !o.trajectory.is_empty())
+        .collect();
+    if ok.is_empty() {
+        return (None, notes);
+    }
+    let locus = |title: &str| {
+        LinePlot::new(
+            title,
+            Axis::linear("Z, medial–lateral [mm]"),
+            Axis::linear("X, anterior [mm]"),
+        )
+    };
+    let rot = |title: &str| {
+        LinePlot::new(
+            title,
+            Axis::linear("θ abduction–adduction [°]"),
+            Axis::linear("ψ internal–external rotation [°]"),
+        )
+    };
+    let xz = |o: &CaseOutput| -> Vec<(f64, f64)> {
+        o.trajectory
+            .iter()
+            .map(|s| (s.x[2] * 1e3, s.x[0] * 1e3))
+            .collect()
+    };
+    let angles = |o: &CaseOutput| -> Vec<(f64, f64)> {
+        o.trajectory
+            .iter()
+            .map(|s| (s.q[1].to_degrees(), s.q[2].to_degrees()))
+            .collect()
+    };
+    let mut panels = Vec::new();
+    let columns;
+    if f.overlay.unwrap_or(true) {
+        let mut a = locus("Femur centre, transverse plane");
+        let mut b = rot("Internal–external vs ab/adduction rotation");
+        for (c, o) in &ok {
+            a.series.push(Series::new(c.name.clone(), xz(o)));
+            b.series.push(Series::new(c.name.clone(), angles(o)));
+        }
+        panels.push(a);
+        panels.push(b);
+        columns = 2;
+    } else {
+        for (i, (c, o)) in ok.iter().enumerate() {
+            let t = format!("{} {}", letter(i), c.name);
+            panels.push(
+                locus(&format!("{t}: femur centre"))
+                    .with_series(Series::new("", xz(o)))
+                    .with_legend(Legend::Hidden),
+            );
+            panels.push(
+                rot(&format!("{t}: rotations"))
+                    .with_series(Series::new("", angles(o)))
+                    .with_legend(Legend::Hidden),
+            );
+        }
+        columns = 2;
+    }
+    let mut fig = Figure::new(
+        f.title
+            .clone()
+            .unwrap_or_else(|| "Femur trajectory over the steady cycle".into()),
+        panels,
+    );
+    fig.columns = columns;
+    (Some(fig), notes)
+}
+
+fn phase_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
+    let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
+    let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
+    let missing = curves_missing(&ok);
+    if !missing.is_empty() {
+        notes.push(format!(
+            "No trajectory returned for: {}.",
+            missing.join(", ")
+        ));
+    }
+    let ok: Vec<_> = ok
+        .into_iter()
+        .filter(|(_, o)| !o.trajectory.is_empty())
+        .collect();
+    if ok.is_empty() {
+        return (None, notes);
+    }
+    let av = |o: &CaseOutput| -> Vec<(f64, f64)> {
+        o.trajectory
+            .iter()
+            .map(|s| (norm3(&s.v) * 1e3, norm3(&s.a)))
+            .collect()
+    };
+    let vx = |o: &CaseOutput| -> Vec<(f64, f64)> {
+        o.trajectory
+            .iter()
+            .map(|s| (norm3(&s.x) * 1e3, norm3(&s.v) * 1e3))
+            .collect()
+    };
+    let pa = |t: &str| LinePlot::new(t, Axis::linear("|Ẋ| [mm/s]"), Axis::linear("|Ẍ| [m/s²]"));
+    let pb = |t: &str| LinePlot::new(t, Axis::linear("|X| [mm]"), Axis::linear("|Ẋ| [mm/s]"));
+    let mut panels = Vec::new();
+    if f.overlay.unwrap_or(false) {
+        let mut a = pa("Acceleration vs velocity");
+        let mut b = pb("Velocity vs position");
+        for (c, o) in &ok {
+            a.series.push(Series::new(c.name.clone(), av(o)));
+            b.series.push(Series::new(c.name.clone(), vx(o)));
+        }
+        panels.push(a);
+        panels.push(b);
+    } else {
+        for (i, (c, o)) in ok.iter().enumerate() {
+            let t = format!("{} {}", letter(2 * i), c.name);
+            let u = format!("{} {}", letter(2 * i + 1), c.name);
+            panels.push(
+                pa(&format!("{t}: |Ẍ| vs |Ẋ|"))
+                    .with_series(Series::new("", av(o)))
+                    .with_legend(Legend::Hidden),
+            );
+            panels.push(
+                pb(&format!("{u}: |Ẋ| vs |X|"))
+                    .with_series(Series::new("", vx(o)))
+                    .with_legend(Legend::Hidden),
+            );
+        }
+    }
+    let mut fig = Figure::new(
+        f.title
+            .clone()
+            .unwrap_or_else(|| "Phase portraits of the femur over the steady cycle".into()),
+        panels,
+    );
+    fig.columns = 2;
+    (Some(fig), notes)
+}
+
+fn spectrum_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
+    let fft = &ctx.study.fft;
+    let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
+    let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
+    let max_f = fft.max_freq_hz.unwrap_or(fft.rate_hz / 2.0);
+    let mut curves = Vec::new();
+    for (c, o) in &ok {
+        match acceleration_spectrum(&o.acceleration, fft) {
+            Some(s) => {
+                let pts: Vec<(f64, f64)> = s
+                    .spectrum
+                    .freq
+                    .iter()
+                    .zip(&s.spectrum.amplitude)
+                    .filter(|(f, _)| **f <= max_f)
+                    .map(|(f, a)| (f * 1e-3, *a))
+                    .collect();
+                curves.push((c.name.clone(), pts));
+            }
+            None => notes.push(format!("{}: no acceleration samples returned.", c.name)),
+        }
+    }
+    if curves.is_empty() {
+        return (None, notes);
+    }
+    let axes = |t: &str| {
+        LinePlot::new(
+            t,
+            Axis::linear("frequency [kHz]").with_range(0.0, max_f * 1e-3),
+            Axis::linear("amplitude of Ẍ [m/s²]"),
+        )
+    };
+    let mut panels = Vec::new();
+    let columns;
+    if f.overlay.unwrap_or(false) {
+        let mut p = axes("Spectrum of the femur acceleration");
+        for (name, pts) in curves {
+            p.series.push(Series::new(name, pts));
+        }
+        panels.push(p);
+        columns = 1;
+    } else {
+        let n = curves.len();
+        for (i, (name, pts)) in curves.into_iter().enumerate() {
+            panels.push(
+                axes(&format!("{} {name}", letter(i)))
+                    .with_series(Series::new("", pts))
+                    .with_legend(Legend::Hidden),
+            );
+        }
+        columns = f.columns.min(n).max(1);
+    }
+    let mut fig = Figure::new(
+        f.title
+            .clone()
+            .unwrap_or_else(|| "FFT of the femur acceleration (steady cycle)".into()),
+        panels,
+    );
+    fig.columns = columns;
+    (Some(fig), notes)
+}
+
+#[derive(Serialize)]
+struct CaseJson {
+    name: String,
+    slug: String,
+    status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    overrides: BTreeMap<String, serde_json::Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycles: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reached_steady: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycle_records: Option<Vec<super::case::CycleRecord>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wear: Option<MethodsJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    creep: Option<CreepJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    probes: Option<Vec<super::case::ContactProbe>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nodes: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sim_time_s: Option<f64>,
+    wall_time_s: f64,
+}
+
+#[derive(Serialize)]
+struct SummaryJson {
+    title: String,
+    study_file: String,
+    knee_sim_version: &'static str,
+    cycles: CycleSpec,
+    jobs: usize,
+    wall_time_s: f64,
+    failed: usize,
+    cases: Vec<CaseJson>,
+    tables: Vec<String>,
+    figures: Vec<String>,
+}
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReportFiles {
+    /// `report.md`.
+    pub report: PathBuf,
+    /// `summary.json`.
+    pub summary: PathBuf,
+    /// One CSV per table (the `runs` table first).
+    pub tables: Vec<PathBuf>,
+    /// One PNG per figure drawn.
+    pub figures: Vec<PathBuf>,
+    /// Figures that could not be drawn, with why.
+    pub figure_errors: Vec<String>,
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+fn write_trajectory_csv(path: &Path, o: &CaseOutput) -> Result<()> {
+    let mut s = String::from(
+        "t_s,x_m,y_m,z_m,flexion_rad,abduction_rad,rotation_rad,vx_mps,vy_mps,vz_mps,ax_mps2,ay_mps2,az_mps2\n",
+    );
+    for p in &o.trajectory {
+        let v: Vec<String> = std::iter::once(p.t)
+            .chain(p.x)
+            .chain(p.q)
+            .chain(p.v)
+            .chain(p.a)
+            .map(num)
+            .collect();
+        let _ = writeln!(s, "{}", v.join(","));
+    }
+    write(path, &s)
+}
+
+/// Write the report of a finished run into `dir` (created if needed).
+pub fn write_report(study: &Study, run: &StudyRun, dir: &Path) -> Result<ReportFiles> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let ctx = Ctx { study, run };
+    let mut files = ReportFiles {
+        report: dir.join("report.md"),
+        summary: dir.join("summary.json"),
+        ..Default::default()
+    };
+    // tables
+    let mut tables = vec![runs_table(&ctx)];
+    for (i, spec) in study.tables.iter().enumerate() {
+        let mut t = match spec {
+            TableSpec::WearMethods(w) => wear_methods_table(&ctx, w.cases.as_deref()),
+            TableSpec::Wear(w) => wear_table(&ctx, w),
+            TableSpec::Damage(d) => damage_table(&ctx, d),
+            TableSpec::ContactAtPhases(c) => contact_table(&ctx, c),
+            TableSpec::Vibration(v) => vibration_table(&ctx, v.cases.as_deref()),
+        };
+        let (title, _, id) = spec.common();
+        t.id = id
+            .map(String::from)
+            .unwrap_or_else(|| format!("table{}_{}", i + 1, spec.kind()));
+        if let Some(title) = title {
+            t.title = title.to_string();
+        }
+        tables.push(t);
+    }
+    for t in &tables {
+        let p = dir.join(format!("{}.csv", t.id));
+        write(&p, &t.csv())?;
+        files.tables.push(p);
+    }
+    // figures
+    let mut figures: Vec<(String, String, Vec<String>)> = Vec::new(); // (file, title, notes)
+    for (i, spec) in study.figures.iter().enumerate() {
+        let (_, _, id) = spec.common();
+        let id = id
+            .map(String::from)
+            .unwrap_or_else(|| format!("fig{}_{}", i + 1, spec.kind()));
+        let file = format!("{id}.png");
+        let path = dir.join(&file);
+        let (title, notes, drawn) = match spec {
+            FigureSpec::WearMap(f) => {
+                let (fig, notes) = wear_map_figure(&ctx, f);
+                match fig {
+                    Some(fig) => (fig.title.clone(), notes, Some(fig.write_png(&path))),
+                    None => (spec.kind().to_string(), notes, None),
+                }
+            }
+            FigureSpec::Loci(f) | FigureSpec::PhasePortrait(f) | FigureSpec::Spectrum(f) => {
+                let (fig, notes) = match spec {
+                    FigureSpec::Loci(_) => loci_figure(&ctx, f),
+                    FigureSpec::PhasePortrait(_) => phase_figure(&ctx, f),
+                    _ => spectrum_figure(&ctx, f),
+                };
+                match fig {
+                    Some(fig) => (fig.title.clone(), notes, Some(fig.write_png(&path))),
+                    None => (spec.kind().to_string(), notes, None),
+                }
+            }
+        };
+        match drawn {
+            Some(Ok(())) => {
+                files.figures.push(path);
+                figures.push((file, title, notes));
+            }
+            Some(Err(e)) => {
+                files.figure_errors.push(format!("{file}: {e}"));
+                figures.push((String::new(), title, vec![format!("Not drawn: {e}")]));
+            }
+            None => {
+                let mut notes = notes;
+                notes.push("Not drawn: no case has the data it needs.".into());
+                figures.push((String::new(), title, notes));
+            }
+        }
+    }
+    // per-case data
+    let cases_dir = dir.join("cases");
+    std::fs::create_dir_all(&cases_dir).map_err(|e| Error::io(&cases_dir, e))?;
+    for (c, r) in study.cases.iter().zip(&run.results) {
+        if let Some(o) = r.output() {
+            if !o.wear_nodes.is_empty() && o.damage.nodes.len() == o.wear_nodes.len() {
+                write_node_csv(
+                    &cases_dir.join(format!("{}_nodes.csv", c.slug)),
+                    &o.wear_nodes,
+                    None,
+                    &o.damage,
+                    &Method::ALL,
+                )?;
+            }
+            if !o.trajectory.is_empty() {
+                write_trajectory_csv(&cases_dir.join(format!("{}_trajectory.csv", c.slug)), o)?;
+            }
+        }
+    }
+    // report.md
+    let mut md = String::new();
+    let _ = writeln!(md, "# {}\n", study.title);
+    if !study.description.trim().is_empty() {
+        let _ = writeln!(md, "{}\n", study.description.trim());
+    }
+    let cycles = match study.cycles {
+        CycleSpec::Fixed(n) => format!("{n} cycles per case"),
+        CycleSpec::Steady {
+            threshold_m,
+            min_cycles,
+            max_cycles,
+        } => format!(
+            "cycles until the femur trajectory changes by less than {} µm RMS from the previous \
+             cycle ({min_cycles} to {max_cycles} cycles)",
+            sig3(threshold_m * 1e6)
+        ),
+    };
+    let _ = writeln!(
+        md,
+        "Study file `{}`; knee_sim {}; {}; {} cases ({} failed) on {} threads in {} s.\n",
+        study.path.display(),
+        env!("CARGO_PKG_VERSION"),
+        cycles,
+        study.cases.len(),
+        run.failures(),
+        run.jobs,
+        sig3(run.wall_time_s)
+    );
+    if let Some(b) = &study.base {
+        let _ = writeln!(md, "Base parameters: `{}`.\n", b.display());
+    }
+    if !study.overrides.is_empty() {
+        let o: Vec<String> = study
+            .overrides
+            .iter()
+            .map(|(k, v)| format!("`{k}={}`", super::spec::value_text(v)))
+            .collect();
+        let _ = writeln!(md, "Common parameters: {}.\n", o.join(", "));
+    }
+    let _ = writeln!(
+        md,
+        "Results refer to the last simulated cycle of each case (the steady cycle); wear for \
+         N cycles is that cycle's wear × N (the paper's linear assumption). Per-node data and \
+         trajectories are in `cases/`, every number in `summary.json`.\n"
+    );
+    for (k, t) in tables.iter().enumerate() {
+        if k == 0 {
+            let _ = writeln!(md, "## {}\n", t.title);
+        } else {
+            let _ = writeln!(md, "## Table {k}: {}\n", t.title);
+        }
+        let _ = writeln!(md, "{}", t.markdown());
+        let _ = writeln!(md, "CSV: [{0}.csv]({0}.csv)\n", t.id);
+    }
+    for (k, (file, title, notes)) in figures.iter().enumerate() {
+        let _ = writeln!(md, "## Figure {}: {title}\n", k + 1);
+        if !file.is_empty() {
+            let _ = writeln!(md, "![Figure {}: {title}]({file})\n", k + 1);
+        }
+        for n in notes {
+            let _ = writeln!(md, "{n}\n");
+        }
+    }
+    let failures: Vec<String> = study
+        .cases
+        .iter()
+        .zip(&run.results)
+        .filter_map(|(c, r)| {
+            r.outcome
+                .as_ref()
+                .err()
+                .map(|e| format!("- **{}**: {e}", c.name))
+        })
+        .collect();
+    if !failures.is_empty() {
+        let _ = writeln!(md, "## Failures\n\n{}\n", failures.join("\n"));
+    }
+    write(&files.report, &md)?;
+    // summary.json
+    let cases = study
+        .cases
+        .iter()
+        .zip(&run.results)
+        .map(|(c, r)| {
+            let overrides = c
+                .overrides
+                .iter()
+                .map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or_default()))
+                .collect();
+            let o = r.output();
+            CaseJson {
+                name: c.name.clone(),
+                slug: c.slug.clone(),
+                status: if o.is_some() { "ok" } else { "failed" },
+                error: r.outcome.as_ref().err().cloned(),
+                overrides,
+                cycles: o.map(|o| o.cycles.len()),
+                reached_steady: o.map(|o| study.cycles.reached_steady(&o.cycles)),
+                cycle_records: o.map(|o| o.cycles.clone()),
+                wear: o.map(|o| MethodsJson::new(&o.damage, &Method::ALL)),
+                creep: o.map(|o| CreepJson {
+                    medial_max_mm: o.damage.max_creep[0] * 1e3,
+                    lateral_max_mm: o.damage.max_creep[1] * 1e3,
+                }),
+                probes: o.map(|o| o.probes.clone()),
+                nodes: o.map(|o| o.wear_nodes.len()),
+                sim_time_s: o.map(|o| o.sim_time_s),
+                wall_time_s: r.wall_time_s,
+            }
+        })
+        .collect();
+    let summary = SummaryJson {
+        title: study.title.clone(),
+        study_file: study.path.display().to_string(),
+        knee_sim_version: env!("CARGO_PKG_VERSION"),
+        cycles: study.cycles,
+        jobs: run.jobs,
+        wall_time_s: run.wall_time_s,
+        failed: run.failures(),
+        cases,
+        tables: tables.iter().map(|t| format!("{}.csv", t.id)).collect(),
+        figures: figures
+            .iter()
+            .filter(|f| !f.0.is_empty())
+            .map(|f| f.0.clone())
+            .collect(),
+    };
+    let text = serde_json::to_string_pretty(&summary)
+        .map_err(|e| Error::io(&files.summary, std::io::Error::other(e.to_string())))?;
+    write(&files.summary, &text)?;
+    Ok(files)
+}
