@@ -4,6 +4,8 @@
 mod friction;
 mod geometry;
 mod info;
+mod study;
+mod wear;
 
 use std::path::PathBuf;
 
@@ -78,13 +80,9 @@ pub enum Command {
     #[command(after_help = "Example:\n  knee_sim replay bags/walking.mcap --clock --rate 1.0")]
     Replay(Pending),
     /// Damage from a recorded run: wear (methods i, ii, iii), cross-shear, creep.
-    #[command(after_help = "Example:\n  knee_sim wear run.mcap --method all --cycles 5e6")]
-    Wear(Pending),
+    Wear(wear::WearArgs),
     /// Run one of the paper's studies as a parameter sweep and write a report.
-    #[command(
-        after_help = "Example:\n  knee_sim study params/studies/friction_models.yaml --out study/"
-    )]
-    Study(Pending),
+    Study(study::StudyArgs),
     /// Write gait bags: the built-in level-walking profile, or one converted from CSV/.sto.
     #[command(after_help = "Example:\n  knee_sim gait --out bags/walking.mcap --cycles 5")]
     Gait(Pending),
@@ -112,8 +110,8 @@ impl Command {
             Command::Node(_) => pending("node", "the ROS 2 node"),
             Command::Simulate(_) => pending("simulate", "forward dynamics"),
             Command::Replay(_) => pending("replay", "MCAP replay"),
-            Command::Wear(_) => pending("wear", "the wear and creep analysis"),
-            Command::Study(_) => pending("study", "the paper's studies"),
+            Command::Wear(a) => a.run(),
+            Command::Study(a) => a.run(),
             Command::Gait(_) => pending("gait", "gait bags"),
             Command::Geometry(a) => a.run(),
             Command::Friction(a) => a.run(),

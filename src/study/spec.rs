@@ -669,15 +669,26 @@ impl Study {
     /// Read and resolve a study file: parse, check every key, expand sweeps, build and
     /// validate each case's parameters. Paths in the file are relative to it.
     pub fn load(path: impl AsRef<Path>) -> Result<Study> {
+        Study::load_with(path, Vec::new())
+    }
+
+    /// [`Study::load`] with extra parameter entries (from `--params-file` / `-p`),
+    /// applied after the study's `base` and `overrides` and before each case's own.
+    pub fn load_with(path: impl AsRef<Path>, extra: Vec<ros::Entry>) -> Result<Study> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path)
             .map_err(|e| file_err(path, format!("cannot read: {e}")))?;
-        Study::from_yaml(&text, path)
+        Study::from_yaml_with(&text, path, extra)
     }
 
     /// Resolve a study from its YAML text; `path` names it in errors and anchors
     /// relative paths.
     pub fn from_yaml(text: &str, path: &Path) -> Result<Study> {
+        Study::from_yaml_with(text, path, Vec::new())
+    }
+
+    /// [`Study::from_yaml`] with extra parameter entries (see [`Study::load_with`]).
+    pub fn from_yaml_with(text: &str, path: &Path, extra: Vec<ros::Entry>) -> Result<Study> {
         let de = serde_yaml_ng::Deserializer::from_str(text);
         let f: StudyFile = serde_path_to_error::deserialize(de).map_err(|e| {
             let at = e.path().to_string();
@@ -707,15 +718,16 @@ impl Study {
         }
         let common = dotted_in_order(&f.overrides);
         let origin = path.display().to_string();
-        {
-            let mut entries = base_entries.clone();
-            entries.extend(
-                common
-                    .iter()
-                    .map(|(k, v)| (k.clone(), v.clone(), origin.clone())),
-            );
-            ros::apply(&Params::default(), entries)
-                .map_err(|e| file_err(path, format!("overrides: {e}")))?;
+        base_entries.extend(
+            common
+                .iter()
+                .map(|(k, v)| (k.clone(), v.clone(), origin.clone())),
+        );
+        ros::apply(&Params::default(), base_entries.clone())
+            .map_err(|e| file_err(path, format!("overrides: {e}")))?;
+        if !extra.is_empty() {
+            base_entries.extend(extra);
+            ros::apply(&Params::default(), base_entries.clone())?;
         }
         if f.cases.is_empty() {
             return Err(file_err(path, "cases: the study has no cases"));
@@ -792,9 +804,8 @@ impl Study {
                 overrides.extend(combo);
                 let mut entries = base_entries.clone();
                 entries.extend(
-                    common
+                    overrides
                         .iter()
-                        .chain(&overrides)
                         .map(|(k, v)| (k.clone(), v.clone(), origin.clone())),
                 );
                 let params = ros::apply(&Params::default(), entries)
