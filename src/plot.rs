@@ -698,7 +698,7 @@ fn draw_map_panel<DB: DrawingBackend>(
         Rectangle::new([(c.x - h, c.y - h), (c.x + h, c.y + h)], colour.filled())
     }))?;
     let font = ("sans-serif", 17).into_font().color(&BLACK);
-    let style = TextStyle::from(font).pos(plotters::style::text_anchor::Pos::new(
+    let style = font.pos(plotters::style::text_anchor::Pos::new(
         plotters::style::text_anchor::HPos::Center,
         plotters::style::text_anchor::VPos::Center,
     ));

@@ -4,8 +4,9 @@
 # Run: knee_sim study params/studies/vibration.yaml --out out/vibration
 title: "Friction-induced vibration (paper Figure 7)"
 description: >
-  The amplitude spectrum of the femur-origin acceleration over the steady cycle, resampled
-  at 40 kHz with a Hann window. A1 and B1 use μ = 0.1 (the paper: "increasing the friction
+  The amplitude spectrum of the femur-origin acceleration over the steady cycle (the three
+  components combined), resampled uniformly at the rate of the median integrator step,
+  Hann window. A1 and B1 use μ = 0.1 (the paper: "increasing the friction
   coefficient from 0.05 to 0.1, the joint vibrates"); A2 and C1 their pressure laws. The
   integrator's step bounds what the spectrum can show (nothing above 1/(2·step)): the
   maximum step is lowered to 20 µs so 12 kHz is resolved (the minimum step with it).
@@ -14,8 +15,7 @@ overrides:
   integrator.max_step: 2.0e-5      # s: Nyquist 25 kHz
 cycles: 2
 fft:
-  rate_hz: 40000.0
-  signal: magnitude
+  signal: vector                   # root sum of squares of the components' spectra
   window: hann
   min_freq_hz: 100.0
   max_freq_hz: 20000.0

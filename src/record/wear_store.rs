@@ -317,3 +317,122 @@ pub fn read_wear_cycles(path: impl AsRef<Path>) -> Result<WearRecording> {
     out.cycles.sort_by_key(|c| c.cycle);
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> (Vec<WearNode>, Vec<NodeAccumulator>) {
+        let nodes = vec![
+            WearNode {
+                position: Vector3::new(0.1 + 0.2, -1e-3 / 3.0, 0.0123456789012345),
+                area: 1.6e-7,
+                thickness: 0.008,
+                compartment: Compartment::Medial,
+            },
+            WearNode {
+                position: Vector3::new(-0.004, 0.0, 0.02),
+                area: 1e-6 / 7.0,
+                thickness: 0.0075,
+                compartment: Compartment::Lateral,
+            },
+        ];
+        let acc = vec![
+            NodeAccumulator {
+                sliding: 0.123,
+                pressure_sliding: 4.56e5 / 3.0,
+                work: std::f64::consts::PI,
+                work_cos2: -1.0 / 3.0,
+                work_sin2: 1e-300,
+                contact_time: 0.55,
+                pressure_time: 2.2e6,
+            },
+            NodeAccumulator::default(),
+        ];
+        (nodes, acc)
+    }
+
+    #[test]
+    fn encode_decode_round_trip_is_exact() {
+        let (nodes, acc) = sample();
+        let bytes = encode_wear_cycle(7, 7.7, 8.8, &nodes, &acc).unwrap();
+        let c = decode_wear_cycle(&bytes, "t").unwrap();
+        assert_eq!(c.cycle, 7);
+        assert_eq!((c.t_start, c.t_end), (7.7, 8.8));
+        assert_eq!(c.nodes, nodes);
+        assert_eq!(c.accumulators, acc);
+        assert_eq!(wear_attachment_name(7), "knee_sim/wear/cycle_000007.json");
+        let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(v["format"], WEAR_FORMAT);
+        assert_eq!(v["compartment"], serde_json::json!([0, 1]));
+    }
+
+    #[test]
+    fn decoding_rejects_mismatched_and_foreign_bodies() {
+        let (nodes, acc) = sample();
+        assert!(encode_wear_cycle(0, 0.0, 1.0, &nodes, &acc[..1]).is_err());
+        let bytes = encode_wear_cycle(0, 0.0, 1.0, &nodes, &acc).unwrap();
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        v["work_j"] = serde_json::json!([1.0]);
+        let e = decode_wear_cycle(&serde_json::to_vec(&v).unwrap(), "x").unwrap_err();
+        assert!(e.contains("`work_j` has 1 entries"), "{e}");
+        v["format"] = "other".into();
+        let e = decode_wear_cycle(&serde_json::to_vec(&v).unwrap(), "x").unwrap_err();
+        assert!(e.contains("format `other`"), "{e}");
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        v["version"] = 9.into();
+        let e = decode_wear_cycle(&serde_json::to_vec(&v).unwrap(), "x").unwrap_err();
+        assert!(e.contains("version 9"), "{e}");
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        v["compartment"] = serde_json::json!([0, 2]);
+        let e = decode_wear_cycle(&serde_json::to_vec(&v).unwrap(), "x").unwrap_err();
+        assert!(e.contains("compartment of node 1"), "{e}");
+        // later versions may add columns: unknown keys are ignored
+        let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        v["future_column"] = serde_json::json!([1, 2]);
+        assert!(decode_wear_cycle(&serde_json::to_vec(&v).unwrap(), "x").is_ok());
+    }
+
+    #[test]
+    fn recorder_attachments_are_read_back_in_cycle_order_next_to_messages() {
+        use crate::msgs::std_msgs::Float64;
+        let dir = std::env::temp_dir().join(format!("knee_sim_wear_store_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.mcap");
+        let (nodes, acc) = sample();
+        let rec = Recorder::create(&path, super::super::RecordOptions::default()).unwrap();
+        let ch = rec
+            .channel::<Float64>("/knee/flexion_angle", super::super::Qos::ros_default())
+            .unwrap();
+        for k in 0..3u64 {
+            rec.write(&ch, k * 1_000_000, &Float64 { data: k as f64 })
+                .unwrap();
+        }
+        record_wear_cycle(&rec, 1, 1.1, 2.2, &nodes, &acc).unwrap();
+        rec.write(&ch, 5_000_000, &Float64 { data: 5.0 }).unwrap();
+        record_wear_cycle(&rec, 0, 0.0, 1.1, &nodes, &acc).unwrap();
+        // another attachment that is not wear data is ignored
+        rec.attach(0, "other/notes.txt", "text/plain", b"hello".to_vec())
+            .unwrap();
+        rec.close().unwrap();
+        let w = read_wear_cycles(&path).unwrap();
+        assert!(w.warning.is_none());
+        assert_eq!(w.cycles.iter().map(|c| c.cycle).collect::<Vec<_>>(), [0, 1]);
+        assert_eq!(w.cycles[1].t_end, 2.2);
+        // the messages are intact for the ordinary reader
+        let n = crate::record::Reader::open(&path).unwrap().count();
+        assert_eq!(n, 4);
+        // the `mcap` crate's own reader finds the attachments through the summary index
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        assert_eq!(summary.attachment_indexes.len(), 3);
+        let idx = &summary.attachment_indexes[0];
+        assert_eq!(idx.name, "knee_sim/wear/cycle_000001.json");
+        assert_eq!(idx.media_type, WEAR_MEDIA_TYPE);
+        assert_eq!(idx.log_time, 2_200_000_000);
+        let a = mcap::read::attachment(&bytes, idx).unwrap();
+        let c = decode_wear_cycle(&a.data, "mcap crate").unwrap();
+        assert_eq!(c.accumulators, acc);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

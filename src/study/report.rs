@@ -593,17 +593,25 @@ pub struct AccelerationSpectrum {
     /// The highest peaks in [min_freq, max_freq] (frequency [Hz], amplitude [m/s²]),
     /// highest first.
     pub peaks: Vec<(f64, f64)>,
-    /// RMS of the resampled signal about its mean [m/s²].
+    /// RMS about the mean of the resampled signal [m/s²] (for `vector`: of the
+    /// three components together).
     pub rms: f64,
     /// Median spacing of the input samples [s] (the integrator's step: content above
     /// 1/(2·step) is not resolved).
     pub median_step_s: f64,
+    /// The uniform rate used [Hz].
+    pub rate_hz: f64,
+    /// Highest frequency shown and searched [Hz].
+    pub max_freq_hz: f64,
     /// Resampled points.
     pub samples: usize,
 }
 
-/// Resample the chosen acceleration signal uniformly at `fft.rate_hz`, window it and
-/// take its amplitude spectrum. None with fewer than 16 samples.
+/// Resample the chosen acceleration signal uniformly (at `fft.rate_hz`, default the
+/// rate of the median input step, so nothing is down-sampled and aliased), window it
+/// and take its amplitude spectrum; for [`Signal::Vector`] the three components'
+/// amplitudes are combined per bin as a root sum of squares. None with fewer than 16
+/// samples.
 pub fn acceleration_spectrum(
     acc: &[AccelerationSample],
     fft: &FftSpec,
@@ -612,39 +620,62 @@ pub fn acceleration_spectrum(
         return None;
     }
     let t: Vec<f64> = acc.iter().map(|s| s.t).collect();
-    let v: Vec<f64> = acc
-        .iter()
-        .map(|s| match fft.signal {
-            Signal::Magnitude => norm3(&s.a),
-            Signal::X => s.a[0],
-            Signal::Y => s.a[1],
-            Signal::Z => s.a[2],
-        })
-        .collect();
-    let x = analysis::resample_uniform(&t, &v, fft.rate_hz);
-    if x.len() < 16 {
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dt.sort_by(f64::total_cmp);
+    let median_step_s = dt[dt.len() / 2];
+    if median_step_s.is_nan() || median_step_s <= 0.0 {
         return None;
     }
+    let rate = fft.rate_hz.unwrap_or((1.0 / median_step_s).round());
     let window = match fft.window {
         WindowName::Hann => Window::Hann,
         WindowName::Rectangular => Window::Rectangular,
     };
-    let spectrum = analysis::spectrum(&x, fft.rate_hz, window);
-    let max_f = fft.max_freq_hz.unwrap_or(fft.rate_hz / 2.0);
+    let signals: Vec<Vec<f64>> = match fft.signal {
+        Signal::Vector => (0..3)
+            .map(|k| acc.iter().map(|s| s.a[k]).collect())
+            .collect(),
+        Signal::Magnitude => vec![acc.iter().map(|s| norm3(&s.a)).collect()],
+        Signal::X => vec![acc.iter().map(|s| s.a[0]).collect()],
+        Signal::Y => vec![acc.iter().map(|s| s.a[1]).collect()],
+        Signal::Z => vec![acc.iter().map(|s| s.a[2]).collect()],
+    };
+    let mut spectrum = Spectrum::default();
+    let mut power = 0.0;
+    let mut samples = 0;
+    for v in &signals {
+        let x = analysis::resample_uniform(&t, v, rate);
+        if x.len() < 16 {
+            return None;
+        }
+        samples = x.len();
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        power += x.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / x.len() as f64;
+        let s = analysis::spectrum(&x, rate, window);
+        if spectrum.freq.is_empty() {
+            spectrum.freq = s.freq;
+            spectrum.amplitude = s.amplitude.iter().map(|a| a * a).collect();
+        } else {
+            for (acc, a) in spectrum.amplitude.iter_mut().zip(&s.amplitude) {
+                *acc += a * a;
+            }
+        }
+    }
+    for a in &mut spectrum.amplitude {
+        *a = a.sqrt();
+    }
+    let max_freq_hz = fft.max_freq_hz.unwrap_or(rate / 2.0).min(rate / 2.0);
     let mut peaks = analysis::peaks(&spectrum, usize::MAX, fft.min_freq_hz);
-    peaks.retain(|p| p.0 <= max_f);
+    peaks.retain(|p| p.0 <= max_freq_hz);
     peaks.truncate(fft.peaks);
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
-    let rms = (x.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
-    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    dt.sort_by(f64::total_cmp);
-    let median_step_s = dt[dt.len() / 2];
     Some(AccelerationSpectrum {
         spectrum,
         peaks,
-        rms,
+        rms: power.sqrt(),
         median_step_s,
-        samples: x.len(),
+        rate_hz: rate,
+        max_freq_hz,
+        samples,
     })
 }
 
@@ -664,9 +695,9 @@ fn vibration_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
         t.csv_header.push(format!("peak{k}_amplitude_mps2"));
     }
     t.md_header
-        .extend(["RMS (m/s²)", "Median step (µs)"].map(String::from));
+        .extend(["RMS (m/s²)", "Median step (µs)", "Rate (Hz)"].map(String::from));
     t.csv_header
-        .extend(["rms_mps2", "median_step_s", "samples"].map(String::from));
+        .extend(["rms_mps2", "median_step_s", "rate_hz", "samples"].map(String::from));
     let mut none = Vec::new();
     for (c, o) in ok {
         let Some(s) = acceleration_spectrum(&o.acceleration, fft) else {
@@ -690,26 +721,38 @@ fn vibration_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
         }
         md.push(sig3(s.rms));
         md.push(sig3(s.median_step_s * 1e6));
-        csv.extend([num(s.rms), num(s.median_step_s), s.samples.to_string()]);
+        md.push(plot::tick_label(s.rate_hz));
+        csv.extend([
+            num(s.rms),
+            num(s.median_step_s),
+            num(s.rate_hz),
+            s.samples.to_string(),
+        ]);
         t.md_rows.push(md);
         t.csv_rows.push(csv);
     }
     t.notes.push(format!(
-        "Signal: {} of the femur-origin acceleration over the last cycle, resampled at {} Hz, \
-         {} window; peaks above {} Hz. Content above 1/(2 × median step) is not resolved.",
+        "Signal: {} of the femur-origin acceleration over the last cycle, resampled \
+         uniformly ({}), {} window; peaks above {} Hz. Content above 1/(2 × median step) \
+         is not resolved.",
         match fft.signal {
-            Signal::Magnitude => "magnitude |Ẍ|",
-            Signal::X => "component Ẍ_x",
-            Signal::Y => "component Ẍ_y",
-            Signal::Z => "component Ẍ_z",
+            Signal::Vector => "the vector Ẍ (root sum of squares of the components' spectra)",
+            Signal::Magnitude => "the magnitude |Ẍ|",
+            Signal::X => "the component Ẍ_x",
+            Signal::Y => "the component Ẍ_y",
+            Signal::Z => "the component Ẍ_z",
         },
-        plot::tick_label(fft.rate_hz),
+        match fft.rate_hz {
+            Some(r) => format!("at {} Hz", plot::tick_label(r)),
+            None => "at the rate of the median step".into(),
+        },
         match fft.window {
             WindowName::Hann => "Hann",
             WindowName::Rectangular => "rectangular",
         },
         plot::tick_label(fft.min_freq_hz)
     ));
+
     if !none.is_empty() {
         t.notes.push(format!(
             "No acceleration samples returned for: {}.",
@@ -815,7 +858,6 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
             .collect()
     };
     let mut panels = Vec::new();
-    let columns;
     if f.overlay.unwrap_or(true) {
         let mut a = locus("Femur centre, transverse plane");
         let mut b = rot("Internal–external vs ab/adduction rotation");
@@ -825,7 +867,6 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
         }
         panels.push(a);
         panels.push(b);
-        columns = 2;
     } else {
         for (i, (c, o)) in ok.iter().enumerate() {
             let t = format!("{} {}", letter(i), c.name);
@@ -840,7 +881,6 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
                     .with_legend(Legend::Hidden),
             );
         }
-        columns = 2;
     }
     let mut fig = Figure::new(
         f.title
@@ -848,7 +888,7 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
             .unwrap_or_else(|| "Femur trajectory over the steady cycle".into()),
         panels,
     );
-    fig.columns = columns;
+    fig.columns = 2;
     (Some(fig), notes)
 }
 
@@ -919,24 +959,53 @@ fn phase_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>)
     (Some(fig), notes)
 }
 
+/// At most about `2·n` points of a curve: per bucket of equal x width, the first and
+/// the highest point (so every peak keeps its height in a plot of limited pixels).
+pub fn max_hold(pts: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
+    if pts.len() <= 2 * n || n == 0 {
+        return pts.to_vec();
+    }
+    let (x0, x1) = (pts[0].0, pts[pts.len() - 1].0);
+    let w = (x1 - x0) / n as f64;
+    let mut out = Vec::with_capacity(2 * n + 1);
+    let mut i = 0;
+    while i < pts.len() {
+        let b = ((pts[i].0 - x0) / w).floor();
+        let start = i;
+        let mut best = i;
+        while i < pts.len() && ((pts[i].0 - x0) / w).floor() == b {
+            if pts[i].1 > pts[best].1 {
+                best = i;
+            }
+            i += 1;
+        }
+        out.push(pts[start]);
+        if best != start {
+            out.push(pts[best]);
+        }
+    }
+    out
+}
+
 fn spectrum_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
     let fft = &ctx.study.fft;
     let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
     let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
-    let max_f = fft.max_freq_hz.unwrap_or(fft.rate_hz / 2.0);
     let mut curves = Vec::new();
+    let mut max_f: f64 = 0.0;
     for (c, o) in &ok {
         match acceleration_spectrum(&o.acceleration, fft) {
             Some(s) => {
+                max_f = max_f.max(s.max_freq_hz);
                 let pts: Vec<(f64, f64)> = s
                     .spectrum
                     .freq
                     .iter()
                     .zip(&s.spectrum.amplitude)
-                    .filter(|(f, _)| **f <= max_f)
+                    .filter(|(f, _)| **f <= s.max_freq_hz)
                     .map(|(f, a)| (f * 1e-3, *a))
                     .collect();
-                curves.push((c.name.clone(), pts));
+                curves.push((c.name.clone(), max_hold(&pts, 1200)));
             }
             None => notes.push(format!("{}: no acceleration samples returned.", c.name)),
         }
@@ -952,14 +1021,13 @@ fn spectrum_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<Strin
         )
     };
     let mut panels = Vec::new();
-    let columns;
-    if f.overlay.unwrap_or(false) {
+    let columns = if f.overlay.unwrap_or(false) {
         let mut p = axes("Spectrum of the femur acceleration");
         for (name, pts) in curves {
             p.series.push(Series::new(name, pts));
         }
         panels.push(p);
-        columns = 1;
+        1
     } else {
         let n = curves.len();
         for (i, (name, pts)) in curves.into_iter().enumerate() {
@@ -969,8 +1037,8 @@ fn spectrum_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<Strin
                     .with_legend(Legend::Hidden),
             );
         }
-        columns = f.columns.min(n).max(1);
-    }
+        f.columns.min(n).max(1)
+    };
     let mut fig = Figure::new(
         f.title
             .clone()
@@ -1287,4 +1355,106 @@ pub fn write_report(study: &Study, run: &StudyRun, dir: &Path) -> Result<ReportF
         .map_err(|e| Error::io(&files.summary, std::io::Error::other(e.to_string())))?;
     write(&files.summary, &text)?;
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sig3_and_csv_quoting() {
+        assert_eq!(sig3(0.1), "0.100");
+        assert_eq!(sig3(8.794), "8.79");
+        assert_eq!(sig3(152.8), "153");
+        assert_eq!(sig3(0.04661), "0.0466");
+        assert_eq!(sig3(-0.024), "-0.0240");
+        assert_eq!(sig3(3.97e-4), "3.97e-4");
+        assert_eq!(sig3(0.0), "0");
+        let t = Table {
+            csv_header: vec!["a".into(), "b".into()],
+            csv_rows: vec![vec!["x, y".into(), "say \"hi\"".into()]],
+            md_header: vec!["A|B".into()],
+            md_rows: vec![vec!["1".into()]],
+            ..Default::default()
+        };
+        assert_eq!(t.csv(), "a,b\n\"x, y\",\"say \"\"hi\"\"\"\n");
+        assert!(t.markdown().starts_with("| A\\|B |\n|---|\n| 1 |\n"));
+    }
+
+    #[test]
+    fn max_hold_keeps_every_peak() {
+        let pts: Vec<(f64, f64)> = (0..100_000)
+            .map(|i| {
+                let x = i as f64;
+                (
+                    x,
+                    if i == 54_321 {
+                        7.0
+                    } else {
+                        (x * 0.01).sin().abs()
+                    },
+                )
+            })
+            .collect();
+        let d = max_hold(&pts, 500);
+        assert!(d.len() <= 1001, "{}", d.len());
+        assert!(d.contains(&(54_321.0, 7.0)));
+        assert_eq!(d[0], pts[0]);
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+        assert_eq!(max_hold(&pts[..10], 500), pts[..10].to_vec());
+    }
+
+    fn tone(dir: [f64; 3], amp: f64, f: f64, dt: f64, n: usize) -> Vec<AccelerationSample> {
+        (0..n)
+            .map(|i| {
+                let t = 3.0 + i as f64 * dt;
+                let s = amp * (2.0 * std::f64::consts::PI * f * t).sin();
+                AccelerationSample {
+                    t,
+                    a: [dir[0] * s + 1.0, dir[1] * s - 9.81, dir[2] * s],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn vector_spectrum_finds_a_tone_in_any_direction_at_the_native_rate() {
+        let fft = FftSpec::default();
+        let (a, b) = (0.6f64, 0.8f64);
+        let acc = tone([a, 0.0, b], 30.0, 12_000.0, 2e-5, 50_000);
+        let s = acceleration_spectrum(&acc, &fft).unwrap();
+        assert_eq!(s.rate_hz, 50_000.0, "native rate from the median step");
+        assert!((s.median_step_s - 2e-5).abs() < 1e-12);
+        let (f, amp) = s.peaks[0];
+        assert!((f - 12_000.0).abs() < 1.0, "{f}");
+        assert!((amp / 30.0 - 1.0).abs() < 0.16, "{amp}");
+        // RMS of a sinusoid of amplitude 30 about its mean: 30/√2
+        assert!(
+            (s.rms / (30.0 / 2f64.sqrt()) - 1.0).abs() < 1e-3,
+            "{}",
+            s.rms
+        );
+        // the magnitude of a tone about a zero mean shows twice its frequency
+        let acc0: Vec<AccelerationSample> = acc
+            .iter()
+            .map(|p| AccelerationSample {
+                t: p.t,
+                a: [p.a[0] - 1.0, 0.0, p.a[2]],
+            })
+            .collect();
+        let m = FftSpec {
+            signal: Signal::Magnitude,
+            ..FftSpec::default()
+        };
+        let s = acceleration_spectrum(&acc0, &m).unwrap();
+        assert!((s.peaks[0].0 - 24_000.0).abs() < 2.0, "{:?}", s.peaks);
+        // a component only sees its share
+        let z = FftSpec {
+            signal: Signal::Z,
+            ..FftSpec::default()
+        };
+        let s = acceleration_spectrum(&acc, &z).unwrap();
+        assert!((s.peaks[0].1 / (30.0 * b) - 1.0).abs() < 0.16);
+        assert!(acceleration_spectrum(&acc[..10], &fft).is_none());
+    }
 }

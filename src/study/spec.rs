@@ -15,7 +15,7 @@
 //!       friction.mu_c: [0.05, 0.1, 0.2]
 //!     name: "μ_c = {friction.mu_c}"   # optional template; default "key=value, ..."
 //!     set: {friction.v0: 0.005}       # optional, common to the sweep's cases
-//! fft: {rate_hz: 40000, signal: magnitude, min_freq_hz: 100}
+//! fft: {signal: vector, min_freq_hz: 100, max_freq_hz: 20000}
 //! tables:
 //!   - kind: wear                 # wear_methods | wear | damage | contact_at_phases | vibration
 //!     method: iii
@@ -145,8 +145,13 @@ impl MapUnit {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Signal {
-    /// |Ẍ| (the magnitude of the femur-origin acceleration).
+    /// The vector Ẍ: per frequency, the root sum of squares of the three components'
+    /// amplitudes (independent of the axes; a sinusoid of amplitude A along any
+    /// direction shows a peak of height A).
     #[default]
+    Vector,
+    /// |Ẍ| (the magnitude; beware: an oscillation about zero mean appears at twice its
+    /// frequency, as the magnitude rectifies it).
     Magnitude,
     /// Ẍ_x (anterior).
     X,
@@ -171,15 +176,16 @@ pub enum WindowName {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FftSpec {
-    /// Uniform resampling rate of the acceleration [Hz]. Default 40000.
-    pub rate_hz: f64,
-    /// Signal. Default `magnitude`.
+    /// Uniform resampling rate of the acceleration [Hz]. Default: the rate of the
+    /// median integrator step (no down-sampling, which would alias).
+    pub rate_hz: Option<f64>,
+    /// Signal. Default `vector`.
     pub signal: Signal,
     /// Window. Default `hann`.
     pub window: WindowName,
     /// Peaks below this are ignored (gait harmonics) [Hz]. Default 100.
     pub min_freq_hz: f64,
-    /// Highest frequency plotted [Hz]; default rate/2.
+    /// Highest frequency plotted and searched for peaks [Hz]; default: half the rate.
     pub max_freq_hz: Option<f64>,
     /// Peaks listed per case in the `vibration` table. Default 3.
     pub peaks: usize,
@@ -188,8 +194,8 @@ pub struct FftSpec {
 impl Default for FftSpec {
     fn default() -> Self {
         FftSpec {
-            rate_hz: 40_000.0,
-            signal: Signal::Magnitude,
+            rate_hz: None,
+            signal: Signal::Vector,
             window: WindowName::Hann,
             min_freq_hz: 100.0,
             max_freq_hz: None,
@@ -966,17 +972,22 @@ impl Study {
             }
         }
         let fft = &self.fft;
-        if !(fft.rate_hz.is_finite() && fft.rate_hz >= 100.0 && fft.rate_hz <= 1e7) {
+        if let Some(r) = fft.rate_hz {
+            if !(r.is_finite() && (100.0..=1e7).contains(&r)) {
+                return Err(file_err(
+                    path,
+                    format!("fft.rate_hz: {r} is out of range; allowed: 100 to 1e7 Hz"),
+                ));
+            }
+        }
+        if !(fft.min_freq_hz.is_finite() && fft.min_freq_hz >= 0.0) {
             return Err(file_err(
                 path,
-                format!(
-                    "fft.rate_hz: {} is out of range; allowed: 100 to 1e7 Hz",
-                    fft.rate_hz
-                ),
+                format!("fft.min_freq_hz: {} must be 0 or more", fft.min_freq_hz),
             ));
         }
         if let Some(m) = fft.max_freq_hz {
-            if !(m > fft.min_freq_hz.max(0.0)) {
+            if m.is_nan() || m <= fft.min_freq_hz {
                 return Err(file_err(
                     path,
                     format!("fft.max_freq_hz: {m} must be above fft.min_freq_hz"),
@@ -1053,4 +1064,40 @@ fn fill_template(template: &str, combo: &[(String, Value)]) -> std::result::Resu
     }
     out.push_str(rest);
     Ok(out.trim().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slugs_and_templates() {
+        assert_eq!(slug("μ_c = 0.05"), "mu_c_0.05");
+        assert_eq!(slug("(a) Coulomb μ_c = 0.05"), "a_Coulomb_mu_c_0.05");
+        assert_eq!(slug("0.2/0.13"), "0.2_0.13");
+        assert_eq!(slug("///"), "case");
+        let combo = vec![
+            ("friction.mu_c".to_string(), Value::from(0.1)),
+            ("friction.model".to_string(), Value::from("B1")),
+        ];
+        assert_eq!(
+            fill_template("{friction.model}: μ = { friction.mu_c }", &combo).unwrap(),
+            "B1: μ = 0.1"
+        );
+        assert!(fill_template("{nope}", &combo)
+            .unwrap_err()
+            .contains("nope"));
+        assert!(fill_template("{open", &combo).is_err());
+        assert_eq!(MapUnit::parse("mm_per_mc"), Some(MapUnit::MmPerMc));
+        assert_eq!(MapUnit::MmPerMc.from_m(), 1e9);
+        assert_eq!(Method::parse("ii"), Some(Method::Ii));
+        assert_eq!(Method::Iii.index(), 2);
+    }
+
+    #[test]
+    fn nested_and_dotted_keys_keep_the_file_order() {
+        let m: Mapping = serde_yaml_ng::from_str("b: 1\na: {z: 2, y: {x: 3}}\nc.d: 4\n").unwrap();
+        let keys: Vec<String> = dotted_in_order(&m).into_iter().map(|(k, _)| k).collect();
+        assert_eq!(keys, ["b", "a.z", "a.y.x", "c.d"]);
+    }
 }

@@ -1,0 +1,895 @@
+//! The study machinery (study files, parallel cases, tables, figures, report) driven by
+//! an analytic TEST DOUBLE of the simulation, [`AnalyticDouble`]: it runs no physics; its
+//! outputs are closed-form functions of the case's parameters, so every number in the
+//! report can be checked by hand.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use knee_sim::study::{
+    self, AccelerationSample, CaseOutput, CaseRequest, CaseRunner, CondyleProbe, ContactProbe,
+    CycleRecord, CycleSpec, RunOptions, Study, TrajectorySample,
+};
+use knee_sim::wear::{cycle_damage, Compartment, NodeAccumulator, WearNode};
+use knee_sim::{Error, Params};
+use nalgebra::Vector3;
+
+fn scratch(name: &str) -> PathBuf {
+    let base = option_env!("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
+    let d = base.join(format!("study_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+// ---------------------------------------------------------------------------------------
+// The test double
+// ---------------------------------------------------------------------------------------
+
+/// Node area of the double's 1 mm grid [m²].
+const AREA: f64 = 1e-6;
+const THICK: f64 = 0.008;
+/// Medial / lateral patch pressure [Pa].
+const P: [f64; 2] = [4e6, 2e6];
+/// Cycle duration [s].
+const CYCLE: f64 = 1.1;
+/// Vibration frequency the double puts into the acceleration when μ_c ≥ 0.1 [Hz].
+const F_VIB: f64 = 12_000.0;
+
+/// TEST DOUBLE of the simulation (not physics). A 1 mm grid of nodes in two
+/// compartments (medial z < 0, lateral z > 0); a 5 × 5 patch of nodes per compartment
+/// slides during the cycle with uniform pressure P and sliding distance
+/// s = S0·(1 + 10·μ_c) (medial S0 = 0.02 m along X, straight: CS = 0; lateral
+/// S0 = 0.01 m round a circle: CS = 1/2), 0.5 s in contact. Contact probes: medial force
+/// (0, 1000·(1 + phase) + 1e5·h, 0) N at z = −0.02 m, lateral (0, 500, 0) N at
+/// z = +0.02 m. Trajectory: an ellipse whose Z amplitude grows with μ_c. Acceleration:
+/// the trajectory's, plus 50 m/s² at 12 kHz when μ_c ≥ 0.1, sampled every 20 µs.
+/// μ_c = 0.3 fails with an error; μ_c = 0.4 panics.
+struct AnalyticDouble {
+    calls: AtomicUsize,
+}
+
+impl AnalyticDouble {
+    fn new() -> Self {
+        AnalyticDouble {
+            calls: AtomicUsize::new(0),
+        }
+    }
+}
+
+fn grid() -> Vec<WearNode> {
+    let mut v = Vec::new();
+    for (side, zc) in [(Compartment::Medial, -20), (Compartment::Lateral, 20)] {
+        for i in -8..=8 {
+            for k in -6..=6 {
+                v.push(WearNode {
+                    position: Vector3::new(i as f64 * 1e-3, 0.0, (zc + k) as f64 * 1e-3),
+                    area: AREA,
+                    thickness: THICK,
+                    compartment: side,
+                });
+            }
+        }
+    }
+    v
+}
+
+fn in_patch(n: &WearNode) -> bool {
+    let zc = if n.compartment == Compartment::Medial {
+        -0.02
+    } else {
+        0.02
+    };
+    (n.position.x - 0.001).abs() < 2.5e-3 && (n.position.z - zc).abs() < 2.5e-3
+}
+
+fn sliding(mu: f64) -> [f64; 2] {
+    [0.02 * (1.0 + 10.0 * mu), 0.01 * (1.0 + 10.0 * mu)]
+}
+
+fn accumulators(nodes: &[WearNode], mu: f64) -> Vec<NodeAccumulator> {
+    let s = sliding(mu);
+    nodes
+        .iter()
+        .map(|n| {
+            if !in_patch(n) {
+                return NodeAccumulator::default();
+            }
+            let k = if n.compartment == Compartment::Medial {
+                0
+            } else {
+                1
+            };
+            let work = mu * P[k] * AREA * s[k];
+            NodeAccumulator {
+                sliding: s[k],
+                pressure_sliding: P[k] * s[k],
+                work,
+                work_cos2: if k == 0 { work } else { 0.0 },
+                work_sin2: 0.0,
+                contact_time: 0.5,
+                pressure_time: P[k] * 0.5,
+            }
+        })
+        .collect()
+}
+
+fn trajectory_at(t: f64, mu: f64) -> TrajectorySample {
+    let w = 2.0 * std::f64::consts::PI / CYCLE;
+    let (ax, az) = (0.004, 0.002 * (1.0 + 5.0 * mu));
+    TrajectorySample {
+        t,
+        x: [ax * (w * t).cos(), 0.045, az * (w * t).sin()],
+        q: [
+            0.3 * (w * t).sin(),
+            0.03 * (1.0 + mu) * (w * t).sin(),
+            0.08 * (w * t).cos(),
+        ],
+        v: [-ax * w * (w * t).sin(), 0.0, az * w * (w * t).cos()],
+        a: [
+            -ax * w * w * (w * t).cos(),
+            0.0,
+            -az * w * w * (w * t).sin(),
+        ],
+    }
+}
+
+impl CaseRunner for AnalyticDouble {
+    fn run(
+        &self,
+        params: &Params,
+        request: &CaseRequest,
+        progress: &dyn Fn(f64),
+    ) -> knee_sim::Result<CaseOutput> {
+        self.calls.fetch_add(1, Ordering::SeqCst);
+        let mu = params.friction.mu_c;
+        if mu == 0.3 {
+            return Err(Error::Diverged {
+                t: 0.42,
+                message: "test double: this case fails on purpose".into(),
+            });
+        }
+        if mu == 0.4 {
+            panic!("test double: this case panics on purpose");
+        }
+        let h = params.contact.mesh_size;
+        let mut cycles = Vec::new();
+        while !request.cycles.finished(&cycles) {
+            let k = cycles.len();
+            cycles.push(CycleRecord {
+                index: k,
+                peak_medial_force_n: 1000.0 + 1e5 * h,
+                peak_lateral_force_n: 500.0,
+                peak_max_pressure_pa: P[0],
+                trajectory_change_m: (k > 0).then(|| 1e-4 / 10f64.powi(k as i32)),
+                rotation_change_rad: None,
+            });
+            progress(cycles.len() as f64 / request.cycles.max_cycles() as f64);
+        }
+        let t0 = CYCLE * (cycles.len() - 1) as f64;
+        let nodes = grid();
+        let acc = accumulators(&nodes, mu);
+        let damage = cycle_damage(&acc, &nodes, &params.wear);
+        let probes = request
+            .probe_phases
+            .iter()
+            .map(|&phase| {
+                let fm = 1000.0 * (1.0 + phase) + 1e5 * h;
+                ContactProbe {
+                    phase,
+                    t: t0 + phase * CYCLE,
+                    condyles: [
+                        CondyleProbe {
+                            force_n: [0.0, fm, 0.0],
+                            // M = r × F, r = (0, 0, −0.02)
+                            moment_nm: [0.02 * fm, 0.0, 0.0],
+                            max_pressure_pa: P[0],
+                            area_m2: 25.0 * AREA,
+                            nodes: 25,
+                        },
+                        CondyleProbe {
+                            force_n: [0.0, 500.0, 0.0],
+                            moment_nm: [-0.02 * 500.0, 0.0, 0.0],
+                            max_pressure_pa: P[1],
+                            area_m2: 25.0 * AREA,
+                            nodes: 25,
+                        },
+                    ],
+                }
+            })
+            .collect();
+        let n = request.trajectory_samples;
+        let trajectory = (0..n)
+            .map(|i| trajectory_at(t0 + CYCLE * i as f64 / n as f64, mu))
+            .collect();
+        let acceleration = if request.acceleration {
+            let dt = 2e-5;
+            let steps = (CYCLE / dt).round() as usize;
+            (0..=steps)
+                .map(|i| {
+                    let t = t0 + i as f64 * dt;
+                    let mut a = trajectory_at(t, mu).a;
+                    if mu >= 0.1 {
+                        a[1] += 50.0 * (2.0 * std::f64::consts::PI * F_VIB * t).sin();
+                    }
+                    AccelerationSample { t, a }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Ok(CaseOutput {
+            cycles,
+            probes,
+            wear_nodes: nodes,
+            damage,
+            trajectory,
+            acceleration,
+            sim_time_s: t0 + CYCLE,
+            steps_accepted: 1000,
+            steps_rejected: 3,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Helpers
+// ---------------------------------------------------------------------------------------
+
+fn load(dir: &Path, name: &str, yaml: &str) -> knee_sim::Result<Study> {
+    let p = dir.join(name);
+    std::fs::write(&p, yaml).unwrap();
+    Study::load(&p)
+}
+
+fn err_text(r: knee_sim::Result<Study>) -> String {
+    match r {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => {
+            assert!(e.is_user_error(), "{e}");
+            e.to_string()
+        }
+    }
+}
+
+/// RFC 4180 fields of one line (quoted fields may hold commas and doubled quotes).
+fn csv_fields(line: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                out.last_mut().unwrap().push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(String::new()),
+            (c, _) => out.last_mut().unwrap().push(c),
+        }
+    }
+    out
+}
+
+fn read_csv(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(csv_fields)
+        .collect()
+}
+
+fn col(rows: &[Vec<String>], name: &str) -> usize {
+    rows[0]
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("{name} in {:?}", rows[0]))
+}
+
+fn cell(rows: &[Vec<String>], case: &str, name: &str) -> f64 {
+    let c = col(rows, name);
+    rows.iter()
+        .find(|r| r[0] == case)
+        .unwrap_or_else(|| panic!("row {case}"))[c]
+        .parse()
+        .unwrap()
+}
+
+fn close(a: f64, b: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= 1e-9 * b.abs().max(1e-300),
+        "{what}: {a} vs {b}"
+    );
+}
+
+fn quiet(jobs: usize) -> RunOptions {
+    RunOptions {
+        jobs,
+        progress: false,
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Study files
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn study_file_errors_name_the_key() {
+    let d = scratch("errors");
+    let cases = "cases:\n  - name: a\n";
+    let e = err_text(load(&d, "a.yaml", "titel: x\ncases:\n  - name: a\n"));
+    assert!(e.contains("unknown field `titel`"), "{e}");
+    let e = err_text(load(&d, "b.yaml", "cases:\n  - name: a\n  - nmae: b\n"));
+    assert!(
+        e.contains("cases[1]") && e.contains("unknown field `nmae`"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "c.yaml",
+        "cases:\n  - name: a\n    set: {friction.mu_x: 0.1}\n",
+    ));
+    assert!(
+        e.contains("cases[0] `a`") && e.contains("friction.mu_x") && e.contains("friction.mu_c"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "d.yaml",
+        "cases:\n  - sweep: {friction.mu_c: 0.1}\n",
+    ));
+    assert!(
+        e.contains("cases[0].sweep.friction.mu_c") && e.contains("list"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "e.yaml",
+        &format!("{cases}tables:\n  - kind: wear\n    columns: [friction.mu]\n"),
+    ));
+    assert!(
+        e.contains("tables[0].columns[0]") && e.contains("friction.mu_c"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "f.yaml",
+        &format!(
+            "{cases}figures:\n  - kind: wear_map\n    quantity: damage\n    unit: mm_per_mc\n"
+        ),
+    ));
+    assert!(e.contains("figures[0].unit"), "{e}");
+    let e = err_text(load(
+        &d,
+        "g.yaml",
+        &format!("{cases}figures:\n  - kind: wear_map\n    cases: [b]\n"),
+    ));
+    assert!(
+        e.contains("figures[0].cases[0]") && e.contains("`b`"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "h.yaml",
+        &format!("{cases}tables:\n  - kind: tabel\n"),
+    ));
+    assert!(e.contains("tables[0]") && e.contains("tabel"), "{e}");
+    let e = err_text(load(
+        &d,
+        "i.yaml",
+        &format!("{cases}tables:\n  - kind: wear\n    mehtod: ii\n"),
+    ));
+    assert!(e.contains("tables[0]") && e.contains("mehtod"), "{e}");
+    let e = err_text(load(&d, "j.yaml", &format!("cycles: 0\n{cases}")));
+    assert!(e.contains("cycles"), "{e}");
+    let e = err_text(load(
+        &d,
+        "k.yaml",
+        &format!("cycles: {{until_steady: 1.0e-5, max: 1}}\n{cases}"),
+    ));
+    assert!(e.contains("cycles") && e.contains("min"), "{e}");
+    let e = err_text(load(&d, "l.yaml", "cases:\n  - name: a\n  - name: a\n"));
+    assert!(e.contains("cases[1].name") && e.contains("twice"), "{e}");
+    let e = err_text(load(
+        &d,
+        "m.yaml",
+        "overrides: {contact.mesh_size: 1.0}\ncases:\n  - name: a\n",
+    ));
+    assert!(
+        e.contains("overrides") && e.contains("contact.mesh_size"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "n.yaml",
+        "cases:\n  - sweep: {friction.mu_c: [0.1]}\n    name: \"x {friction.v0}\"\n",
+    ));
+    assert!(
+        e.contains("cases[0].name") && e.contains("friction.v0"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "o.yaml",
+        "base: nowhere.yaml\ncases:\n  - name: a\n",
+    ));
+    assert!(e.contains("base") && e.contains("nowhere.yaml"), "{e}");
+    let e = err_text(load(&d, "p.yaml", "cases: []\n"));
+    assert!(e.contains("no cases"), "{e}");
+    let e = err_text(load(
+        &d,
+        "q.yaml",
+        &format!("{cases}tables:\n  - kind: contact_at_phases\n    phases: [1.2]\n"),
+    ));
+    assert!(e.contains("tables[0].phases[0]"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn sweeps_expand_to_the_cartesian_product_on_top_of_base_and_overrides() {
+    let d = scratch("sweep");
+    std::fs::write(
+        d.join("base.yaml"),
+        "knee_sim:\n  ros__parameters:\n    friction:\n      model: A1\n      v0: 0.002\n",
+    )
+    .unwrap();
+    let s = load(
+        &d,
+        "s.yaml",
+        "base: base.yaml\n\
+         overrides:\n  friction:\n    xi: 12.0\n\
+         cases:\n\
+         \x20 - name: plain\n\
+         \x20 - sweep:\n      friction.mu_c: [0.05, 0.1]\n      friction.v0: [0.001, 0.01]\n\
+         \x20   name: \"μ {friction.mu_c} v0 {friction.v0}\"\n\
+         \x20   set: {friction.mu_s: 0.2}\n\
+         \x20 - sweep: {contact.mesh_size: [0.0006]}\n",
+    )
+    .unwrap();
+    let names: Vec<&str> = s.cases.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "plain",
+            "μ 0.05 v0 0.001",
+            "μ 0.05 v0 0.01",
+            "μ 0.1 v0 0.001",
+            "μ 0.1 v0 0.01",
+            "contact.mesh_size=0.0006"
+        ]
+    );
+    let p = &s.cases[0].params;
+    assert_eq!(
+        p.friction.model,
+        knee_sim::friction::ModelName::A1,
+        "from base"
+    );
+    assert_eq!(p.friction.v0, 0.002);
+    assert_eq!(p.friction.xi, 12.0, "common override");
+    let p = &s.cases[3].params;
+    assert_eq!(
+        (p.friction.mu_c, p.friction.v0, p.friction.mu_s),
+        (0.1, 0.001, 0.2)
+    );
+    assert_eq!(p.friction.xi, 12.0);
+    assert_eq!(s.cases[5].params.contact.mesh_size, 0.0006);
+    assert_eq!(s.cases[5].params.friction.v0, 0.002, "base kept");
+    assert_eq!(s.cases[1].slug, "mu_0.05_v0_0.001");
+    assert_eq!(s.cycles, CycleSpec::Fixed(3), "default 3 cycles");
+    // extra entries (the CLI's -p) go between the study's overrides and the case's own
+    let s2 = Study::load_with(
+        d.join("s.yaml"),
+        vec![
+            ("friction.xi".into(), 20.0.into(), "-p".into()),
+            ("friction.mu_s".into(), 0.5.into(), "-p".into()),
+        ],
+    )
+    .unwrap();
+    assert_eq!(s2.cases[0].params.friction.xi, 20.0);
+    assert_eq!(s2.cases[0].params.friction.mu_s, 0.5);
+    assert_eq!(
+        s2.cases[1].params.friction.mu_s, 0.2,
+        "the case's own set wins"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn shipped_studies_load_with_the_papers_cases() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("params/studies");
+    let expect = [
+        ("friction_models.yaml", 7),
+        ("coulomb_mu.yaml", 4),
+        ("stribeck.yaml", 8),
+        ("mesh.yaml", 3),
+        ("vibration.yaml", 6),
+    ];
+    for (file, n) in expect {
+        let s = Study::load(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(s.cases.len(), n, "{file}");
+        assert!(!s.tables.is_empty(), "{file}");
+    }
+    let s = Study::load(dir.join("stribeck.yaml")).unwrap();
+    // Table 7 rows: (ξ, v0, μs, μc)
+    let rows = [
+        (10.0, 0.005, 0.2, 0.13),
+        (10.0, 0.005, 0.1, 0.065),
+        (10.0, 0.005, 0.05, 0.0325),
+        (5.0, 0.005, 0.1, 0.065),
+        (15.0, 0.005, 0.1, 0.065),
+        (10.0, 0.0025, 0.1, 0.065),
+        (10.0, 0.01, 0.1, 0.065),
+    ];
+    for (c, r) in s.cases.iter().zip(rows) {
+        let f = &c.params.friction;
+        assert_eq!((f.xi, f.v0, f.mu_s, f.mu_c), r, "{}", c.name);
+        assert_eq!(f.model, knee_sim::friction::ModelName::B1);
+    }
+    let s = Study::load(dir.join("mesh.yaml")).unwrap();
+    let h: Vec<f64> = s.cases.iter().map(|c| c.params.contact.mesh_size).collect();
+    assert_eq!(h, [0.0006, 0.0004, 0.0002]);
+    assert_eq!(s.request().probe_phases, [0.276, 0.5221]);
+    let s = Study::load(dir.join("coulomb_mu.yaml")).unwrap();
+    let mu: Vec<f64> = s.cases.iter().map(|c| c.params.friction.mu_c).collect();
+    assert_eq!(mu, [0.2, 0.1, 0.05, 0.0]);
+    assert!(
+        Study::load(dir.join("vibration.yaml"))
+            .unwrap()
+            .request()
+            .acceleration
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Running and reporting
+// ---------------------------------------------------------------------------------------
+
+const FULL: &str = "\
+title: Double study
+description: The analytic test double.
+overrides: {friction.model: A1, wear.cycles: 1000000.0}
+cycles: 2
+cases:
+  - sweep: {friction.mu_c: [0.0, 0.05, 0.1, 0.3, 0.4]}
+    name: \"mu {friction.mu_c}\"
+  - name: coarse
+    set: {friction.mu_c: 0.2, contact.mesh_size: 0.0006}
+fft: {min_freq_hz: 1000, peaks: 2}
+tables:
+  - kind: wear_methods
+  - kind: wear
+    method: iii
+    columns: [friction.mu_c, contact.mesh_size]
+    cases: [coarse, mu 0.1]
+  - kind: damage
+  - kind: contact_at_phases
+    phases: [0.25, 0.5]
+    body_height_m: 1.8
+  - kind: vibration
+figures:
+  - kind: wear_map
+    method: i
+    unit: mm_per_mc
+  - kind: wear_map
+    quantity: damage
+    method: iii
+    unit: um
+    columns: 3
+    id: damage_maps
+  - kind: wear_map
+    quantity: cross_shear
+    cases: [mu 0.1]
+  - kind: loci
+  - kind: phase_portrait
+    cases: [mu 0.05, mu 0.1]
+  - kind: spectrum
+    cases: [mu 0.05, mu 0.1, coarse]
+";
+
+#[test]
+fn report_tables_match_the_double_and_failing_cases_do_not_stop_the_others() {
+    let d = scratch("report");
+    let s = load(&d, "study.yaml", FULL).unwrap();
+    assert_eq!(s.cases.len(), 6);
+    let double = AnalyticDouble::new();
+    let out = d.join("out");
+    let (run, files) = study::run_study(&s, &double, &out, &quiet(2)).unwrap();
+    assert_eq!(double.calls.load(Ordering::SeqCst), 6, "every case ran");
+    assert_eq!(run.jobs, 2);
+    assert_eq!(run.failures(), 2);
+    let by_name = |n: &str| &run.results[s.cases.iter().position(|c| c.name == n).unwrap()];
+    assert!(by_name("mu 0.3")
+        .outcome
+        .as_ref()
+        .unwrap_err()
+        .contains("fails on purpose"));
+    assert!(by_name("mu 0.4")
+        .outcome
+        .as_ref()
+        .unwrap_err()
+        .contains("panicked"));
+    for n in ["mu 0.0", "mu 0.05", "mu 0.1", "coarse"] {
+        let o = by_name(n).output().unwrap_or_else(|| panic!("{n} ran"));
+        assert_eq!(o.cycles.len(), 2, "cycles: 2");
+    }
+
+    // runs table: every case, status and error
+    let runs = read_csv(&out.join("runs.csv"));
+    assert_eq!(runs.len(), 7);
+    let status = |n: &str| runs.iter().find(|r| r[0] == n).unwrap()[col(&runs, "status")].clone();
+    assert_eq!(status("mu 0.1"), "ok");
+    assert_eq!(status("mu 0.3"), "failed");
+    assert_eq!(status("mu 0.4"), "failed");
+    close(
+        cell(&runs, "coarse", "peak_medial_force_n"),
+        1060.0,
+        "peak force",
+    );
+    close(cell(&runs, "coarse", "sim_time_s"), 2.2, "sim time");
+
+    // Table 5 layout: method i by hand, k·σ·s
+    let t5 = read_csv(&out.join("table1_wear_methods.csv"));
+    assert_eq!(t5.len(), 5, "4 successful cases + header");
+    for (name, mu) in [
+        ("mu 0.0", 0.0),
+        ("mu 0.05", 0.05),
+        ("mu 0.1", 0.1),
+        ("coarse", 0.2),
+    ] {
+        let s = sliding(mu);
+        let dm = 2.2e-16 * P[0] * s[0];
+        let dl = 2.2e-16 * P[1] * s[1];
+        close(cell(&t5, name, "i_medial_linear_mm_per_mc"), dm * 1e9, name);
+        close(
+            cell(&t5, name, "i_lateral_linear_mm_per_mc"),
+            dl * 1e9,
+            name,
+        );
+        // 25 nodes per patch
+        close(
+            cell(&t5, name, "i_volumetric_mm3_per_mc"),
+            25.0 * AREA * (dm + dl) * 1e15,
+            name,
+        );
+        // method iii: S·C(CS), CS = 0 (floored at 1e-3) medial and 1/2 lateral; μ = 0
+        // does no frictional work, so CS = 0 on both sides
+        let c = |cs: f64| (8.5173e-65 + 9.3652e-60 * cs).powf(1.0 / 6.7454);
+        let cs_l = if mu > 0.0 { 0.5 } else { 1e-3 };
+        close(
+            cell(&t5, name, "iii_medial_linear_mm_per_mc"),
+            s[0] * c(1e-3) * 1e9,
+            name,
+        );
+        close(
+            cell(&t5, name, "iii_lateral_linear_mm_per_mc"),
+            s[1] * c(cs_l) * 1e9,
+            name,
+        );
+    }
+    // Table 6/7 layout: parameter columns, the chosen cases in the chosen order
+    let t6 = read_csv(&out.join("table2_wear.csv"));
+    assert_eq!(t6[0][..3], ["case", "friction.mu_c", "contact.mesh_size"]);
+    assert_eq!(t6[1][..3], ["coarse", "0.2", "0.0006"]);
+    assert_eq!(t6[2][0], "mu 0.1");
+    assert_eq!(t6.len(), 3);
+    // damage table: wear × 1e6 cycles + creep, by hand
+    let td = read_csv(&out.join("table3_damage.csv"));
+    let creep =
+        |p_mpa: f64| (3.491e-3 + 7.996e-4 * ((1e6 * 0.5 / 60.0f64).log10() - 4.0)) * p_mpa * THICK;
+    let s = sliding(0.1);
+    close(
+        cell(&td, "mu 0.1", "i_medial_damage_mm"),
+        (2.2e-16 * P[0] * s[0] * 1e6 + creep(4.0)) * 1e3,
+        "damage",
+    );
+    close(
+        cell(&td, "mu 0.1", "lateral_max_creep_mm"),
+        creep(2.0) * 1e3,
+        "creep",
+    );
+    // Table 3 layout: phases × cases, %BW by hand
+    let t3 = read_csv(&out.join("table4_contact_at_phases.csv"));
+    assert_eq!(t3.len(), 1 + 2 * 4);
+    let bw = 75.0 * 9.81;
+    let row = t3
+        .iter()
+        .find(|r| r[0] == "coarse" && r[1] == "2")
+        .expect("coarse at the 2nd peak");
+    let v = |name: &str| row[col(&t3, name)].parse::<f64>().unwrap();
+    let fm = 1000.0 * 1.5 + 1e5 * 0.0006;
+    close(v("phase"), 0.5, "phase");
+    close(v("medial_force_n"), fm, "medial force");
+    close(v("medial_force_pct_bw"), fm / bw * 100.0, "%BW");
+    close(v("lateral_moment_nm"), -10.0, "lateral M_x");
+    close(v("nodes"), 442.0, "grid nodes");
+    let md = std::fs::read_to_string(&files.report).unwrap();
+    let pct_bw_bh = 0.02 * fm / (bw * 1.8) * 100.0;
+    assert!(
+        md.contains(&format!("| {} |", study::report::sig3(pct_bw_bh))),
+        "CM in %BW·BH"
+    );
+    assert!(md.contains("0.6/442"), "element size/number");
+    // vibration: 12 kHz found where the double vibrates, not where it does not
+    let tv = read_csv(&out.join("table5_vibration.csv"));
+    let f1 = cell(&tv, "mu 0.1", "peak1_hz");
+    assert!((f1 - F_VIB).abs() < 5.0, "peak at {f1} Hz");
+    let a1 = cell(&tv, "mu 0.1", "peak1_amplitude_mps2");
+    assert!((a1 / 50.0 - 1.0).abs() < 0.2, "amplitude {a1}");
+    let quiet_peak = cell(&tv, "mu 0.05", "peak1_amplitude_mps2");
+    assert!(
+        quiet_peak < 1e-3 * a1,
+        "no vibration at μ = 0.05: {quiet_peak}"
+    );
+    close(cell(&tv, "mu 0.1", "median_step_s"), 2e-5, "median step");
+
+    // figures: one PNG each, embedded in the report
+    let pngs = [
+        "fig1_wear_map.png",
+        "damage_maps.png",
+        "fig3_wear_map.png",
+        "fig4_loci.png",
+        "fig5_phase_portrait.png",
+        "fig6_spectrum.png",
+    ];
+    assert_eq!(files.figures.len(), 6, "{:?}", files.figure_errors);
+    for p in pngs {
+        let b = std::fs::read(out.join(p)).unwrap_or_else(|_| panic!("{p}"));
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(md.contains(&format!("]({p})")), "{p} embedded");
+    }
+    // report.md: the tables in order, failures listed
+    for h in [
+        "## Runs",
+        "## Table 1: Wear by method",
+        "## Table 2: Wear rates, method iii",
+        "## Table 4: Contact per condyle",
+        "## Figure 2:",
+        "## Failures",
+        "**mu 0.3**",
+        "panicked: test double: this case panics on purpose",
+    ] {
+        assert!(md.contains(h), "{h} in report.md");
+    }
+    assert!(
+        md.contains("| Model | Method i W.D. | Method i V.W. |"),
+        "Table 5 header"
+    );
+    let s01 = sliding(0.1);
+    let wd = format!(
+        "| mu 0.1 | {}/{} |",
+        study::report::sig3(2.2e-16 * P[0] * s01[0] * 1e9),
+        study::report::sig3(2.2e-16 * P[1] * s01[1] * 1e9)
+    );
+    assert!(md.contains(&wd), "{wd} in report.md");
+    assert!(md.contains("Not shown (the case failed, see *Runs*): mu 0.3, mu 0.4."));
+    // per-case data and summary.json
+    let nodes = read_csv(&out.join("cases/mu_0.1_nodes.csv"));
+    assert_eq!(nodes.len(), 443);
+    assert!(out.join("cases/coarse_trajectory.csv").is_file());
+    let sj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&files.summary).unwrap()).unwrap();
+    assert_eq!(sj["failed"], 2);
+    let c = sj["cases"].as_array().unwrap();
+    assert_eq!(c[3]["status"], "failed");
+    close(
+        c[2]["wear"]["i"]["medial_linear_mm_per_mc"]
+            .as_f64()
+            .unwrap(),
+        2.2e-16 * P[0] * s01[0] * 1e9,
+        "summary.json",
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn steady_state_cycles_and_progress() {
+    let d = scratch("steady");
+    // the double's change after cycle k is 1e-4/10^k m: below 2e-6 m from k = 2 on
+    let s = load(
+        &d,
+        "s.yaml",
+        "cycles: {until_steady: 2.0e-6, min: 2, max: 6}\ncases:\n  - name: a\n  - name: b\n    set: {friction.mu_c: 0.1}\n",
+    )
+    .unwrap();
+    assert_eq!(
+        s.cycles,
+        CycleSpec::Steady {
+            threshold_m: 2e-6,
+            min_cycles: 2,
+            max_cycles: 6
+        }
+    );
+    let run = study::run_cases(&s, &AnalyticDouble::new(), &quiet(1));
+    for r in &run.results {
+        let o = r.output().unwrap();
+        assert_eq!(o.cycles.len(), 3, "1e-4, 1e-5, 1e-6 m");
+        assert!(s.cycles.reached_steady(&o.cycles));
+    }
+    // a threshold never met stops at max and is reported as not steady
+    let s = load(
+        &d,
+        "t.yaml",
+        "cycles: {until_steady: 1.0e-12, min: 2, max: 4}\ncases:\n  - name: a\n",
+    )
+    .unwrap();
+    let run = study::run_cases(&s, &AnalyticDouble::new(), &quiet(1));
+    let o = run.results[0].output().unwrap();
+    assert_eq!(o.cycles.len(), 4);
+    assert!(!s.cycles.reached_steady(&o.cycles));
+    let files = study::write_report(&s, &run, &d.join("out")).unwrap();
+    let md = std::fs::read_to_string(files.report).unwrap();
+    assert!(md.contains("ok (not steady)"), "{md}");
+    // CycleSpec by hand
+    let rec = |c: Option<f64>| CycleRecord {
+        trajectory_change_m: c,
+        ..Default::default()
+    };
+    let spec = CycleSpec::Steady {
+        threshold_m: 1e-5,
+        min_cycles: 3,
+        max_cycles: 5,
+    };
+    assert!(!spec.finished(&[rec(None), rec(Some(1e-6))]), "min 3");
+    assert!(spec.finished(&[rec(None), rec(Some(1e-3)), rec(Some(1e-6))]));
+    assert!(!spec.finished(&[rec(None), rec(Some(1e-3)), rec(Some(1e-4))]));
+    assert!(spec.finished(&vec![rec(Some(1.0)); 5]), "max 5");
+    assert!(CycleSpec::Fixed(2).finished(&[rec(None), rec(None)]));
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn cases_run_in_parallel_and_keep_the_study_order() {
+    use std::sync::atomic::AtomicBool;
+    use std::time::{Duration, Instant};
+    /// TEST DOUBLE wrapper: waits until two cases are in `run` at the same time (or a
+    /// timeout), proving the runner overlaps them.
+    struct Overlap {
+        inner: AnalyticDouble,
+        inside: AtomicUsize,
+        overlapped: AtomicBool,
+    }
+    impl CaseRunner for Overlap {
+        fn run(
+            &self,
+            p: &Params,
+            r: &CaseRequest,
+            progress: &dyn Fn(f64),
+        ) -> knee_sim::Result<CaseOutput> {
+            self.inside.fetch_add(1, Ordering::SeqCst);
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_secs(10) {
+                if self.inside.load(Ordering::SeqCst) >= 2 {
+                    self.overlapped.store(true, Ordering::SeqCst);
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            let out = self.inner.run(p, r, progress);
+            std::thread::sleep(Duration::from_millis(20));
+            self.inside.fetch_sub(1, Ordering::SeqCst);
+            out
+        }
+    }
+    let d = scratch("parallel");
+    let s = load(
+        &d,
+        "p.yaml",
+        "cycles: 1\ncases:\n  - sweep: {friction.mu_c: [0.01, 0.02, 0.03, 0.04, 0.05]}\n",
+    )
+    .unwrap();
+    let r = Overlap {
+        inner: AnalyticDouble::new(),
+        inside: AtomicUsize::new(0),
+        overlapped: AtomicBool::new(false),
+    };
+    let run = study::run_cases(&s, &r, &quiet(2));
+    assert!(r.overlapped.load(Ordering::SeqCst), "two cases ran at once");
+    assert_eq!(run.results.len(), 5);
+    for (i, res) in run.results.iter().enumerate() {
+        assert_eq!(res.index, i);
+        assert!(res.output().is_some());
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -1,0 +1,100 @@
+//! `knee_sim study` from the command line: argument and study-file errors exit 2 with
+//! one line naming what is wrong; `--dry-run` checks a study and lists its cases. (Runs
+//! themselves need the simulation; the machinery is tested through the library in
+//! tests/study.rs with an analytic test double.)
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn knee_sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .args(args)
+        .output()
+        .expect("run knee_sim")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let base = option_env!("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
+    let d = base.join(format!("study_cli_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn usage_error(o: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{n:?} in {err}");
+    }
+}
+
+fn shipped(name: &str) -> String {
+    format!("{}/params/studies/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn file_and_argument_errors_exit_2_with_one_line() {
+    let d = scratch("errors");
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    usage_error(
+        &knee_sim(&["study", d.join("none.yaml").to_str().unwrap(), "--out", out]),
+        &["no such study file"],
+    );
+    let bad = d.join("bad.yaml");
+    std::fs::write(&bad, "cases:\n  - name: a\n    set: {friction.modl: A1}\n").unwrap();
+    usage_error(
+        &knee_sim(&["study", bad.to_str().unwrap(), "--out", out]),
+        &["cases[0] `a`", "friction.modl", "friction.model"],
+    );
+    std::fs::write(&bad, "cases:\n  - name: a\nfigures:\n  - kind: map\n").unwrap();
+    usage_error(
+        &knee_sim(&["study", bad.to_str().unwrap(), "--out", out]),
+        &["figures[0]", "map"],
+    );
+    std::fs::write(&bad, "cases: [\n").unwrap();
+    usage_error(
+        &knee_sim(&["study", bad.to_str().unwrap(), "--out", out]),
+        &["bad.yaml"],
+    );
+    let good = shipped("mesh.yaml");
+    usage_error(
+        &knee_sim(&["study", &good, "--out", out, "--jobs", "0"]),
+        &["--jobs"],
+    );
+    usage_error(
+        &knee_sim(&["study", &good, "--out", out, "-p", "contact.mesh_size:=1.0"]),
+        &["contact.mesh_size"],
+    );
+    // clap: --out is required
+    assert_eq!(knee_sim(&["study", &good]).status.code(), Some(2));
+    assert!(!d.join("out").exists(), "nothing written on bad input");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn dry_run_lists_the_cases_of_a_shipped_study() {
+    let o = knee_sim(&[
+        "study",
+        &shipped("coulomb_mu.yaml"),
+        "--out",
+        "unused",
+        "--dry-run",
+        "-p",
+        "contact.mesh_size:=0.0006",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("4 cases, 2 tables, 2 figures"), "{text}");
+    for mu in ["0.2", "0.1", "0.05", "0.0"] {
+        assert!(
+            text.contains(&format!("μ_c = {mu}: friction.mu_c={mu}")),
+            "{text}"
+        );
+    }
+    assert!(!std::path::Path::new("unused").exists());
+}
