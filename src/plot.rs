@@ -132,6 +132,9 @@ pub struct LinePlot {
     pub series: Vec<Series>,
     /// Legend placement.
     pub legend: Legend,
+    /// Line width in pixels (default 2; 1 draws dense, spiky data such as spectra
+    /// without the gaps wide polylines get where they fold back on themselves).
+    pub line_width: u32,
 }
 
 impl LinePlot {
@@ -143,6 +146,7 @@ impl LinePlot {
             y,
             series: Vec::new(),
             legend: Legend::default(),
+            line_width: 2,
         }
     }
     /// Add a series.
@@ -153,6 +157,11 @@ impl LinePlot {
     /// Set the legend placement.
     pub fn with_legend(mut self, l: Legend) -> LinePlot {
         self.legend = l;
+        self
+    }
+    /// Set the line width [px] (≥ 1).
+    pub fn with_line_width(mut self, w: u32) -> LinePlot {
+        self.line_width = w.max(1);
         self
     }
 }
@@ -401,11 +410,12 @@ where
             .copied()
             .filter(|&(x, y)| keep_x(x) && keep_y(y))
             .collect();
-        let drawn = chart.draw_series(LineSeries::new(pts, colour.stroke_width(2)))?;
+        let w = p.line_width.max(1);
+        let drawn = chart.draw_series(LineSeries::new(pts, colour.stroke_width(w)))?;
         if !s.label.is_empty() {
             labelled = true;
             drawn.label(s.label.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
+                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(w.max(2)))
             });
         }
     }

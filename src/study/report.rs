@@ -1019,6 +1019,7 @@ fn spectrum_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<Strin
             Axis::linear("frequency [kHz]").with_range(0.0, max_f * 1e-3),
             Axis::linear("amplitude of Ẍ [m/s²]"),
         )
+        .with_line_width(1)
     };
     let mut panels = Vec::new();
     let columns = if f.overlay.unwrap_or(false) {
