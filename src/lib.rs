@@ -31,6 +31,7 @@ pub mod params;
 pub mod plot;
 pub mod record;
 pub mod sim;
+pub mod study;
 pub mod topics;
 pub mod wear;
 

@@ -9,6 +9,8 @@ mod info;
 mod node;
 mod replay;
 mod simulate;
+mod study;
+mod wear;
 
 use std::path::PathBuf;
 
@@ -82,13 +84,9 @@ pub enum Command {
     )]
     Replay(replay::ReplayArgs),
     /// Damage from a recorded run: wear (methods i, ii, iii), cross-shear, creep.
-    #[command(after_help = "Example:\n  knee_sim wear run.mcap --method all --cycles 5e6")]
-    Wear(Pending),
+    Wear(wear::WearArgs),
     /// Run one of the paper's studies as a parameter sweep and write a report.
-    #[command(
-        after_help = "Example:\n  knee_sim study params/studies/friction_models.yaml --out study/"
-    )]
-    Study(Pending),
+    Study(study::StudyArgs),
     /// Write gait bags: the built-in level-walking profile, or one converted from CSV/.sto.
     Gait(gait::GaitArgs),
     /// Write the built-in implant's STLs and report the tibial grid for a mesh size.
@@ -99,32 +97,18 @@ pub enum Command {
     Info(info::InfoArgs),
 }
 
-/// A command that arrives with a later feature. Accepts any arguments.
-#[derive(Debug, Clone, Args)]
-pub struct Pending {
-    #[command(flatten)]
-    pub params: ParamArgs,
-    /// Arguments of the full command (not yet implemented).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
-    pub rest: Vec<String>,
-}
-
 impl Command {
     pub fn run(self) -> anyhow::Result<()> {
         match self {
             Command::Node(a) => a.run(),
             Command::Simulate(a) => a.run(),
             Command::Replay(a) => a.run(),
-            Command::Wear(_) => pending("wear", "the wear and creep analysis"),
-            Command::Study(_) => pending("study", "the paper's studies"),
+            Command::Wear(a) => a.run(),
+            Command::Study(a) => a.run(),
             Command::Gait(a) => a.run(),
             Command::Geometry(a) => a.run(),
             Command::Friction(a) => a.run(),
             Command::Info(a) => a.run(),
         }
     }
-}
-
-fn pending(cmd: &str, feature: &str) -> anyhow::Result<()> {
-    anyhow::bail!("`knee_sim {cmd}` arrives with {feature}; not in this build yet")
 }
