@@ -525,6 +525,8 @@ pub struct Simulation {
     pub contact: Option<Box<dyn ContactStage>>,
     /// The nodes the wear accumulators refer to.
     pub wear_nodes: Vec<WearNode>,
+    /// Size of the last accepted step [s].
+    pub last_step: f64,
     integrator: Rkf45,
     consecutive_min_hits: u32,
 }
@@ -548,6 +550,7 @@ impl Simulation {
             data: Data::default(),
             contact,
             wear_nodes,
+            last_step: 0.0,
             integrator,
             consecutive_min_hits: 0,
         }
@@ -677,6 +680,7 @@ impl Simulation {
         }
         // wear from the step's last stage evaluation (midpoint rule)
         let h = self.state.t - t0;
+        self.last_step = h;
         if self.model.params.wear.enabled {
             if let Some(c) = &self.contact {
                 let acc = &mut self.state.wear;

@@ -46,11 +46,10 @@ pub struct NodeArgs {
 /// The physics behind the node. The real-time NodePhysics of the simulation is wired
 /// here when it lands; until then the node cannot run outside the tests (which use a
 /// test double).
-fn physics_for(_params: &Params) -> anyhow::Result<Box<dyn NodePhysics>> {
-    anyhow::bail!(
-        "the real-time physics (NodePhysics for the simulation) is not in this build yet; \
-         the node's plumbing is tested with a test double (cargo test --test node_interop)"
-    )
+fn physics_for(params: &Params) -> anyhow::Result<Box<dyn NodePhysics>> {
+    Ok(Box::new(knee_sim::node::sim_physics::SimPhysics::new(
+        params,
+    )?))
 }
 
 /// `ROS_DOMAIN_ID` (0 when unset or empty).

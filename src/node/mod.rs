@@ -25,6 +25,7 @@ pub mod replay;
 pub mod ros_args;
 pub mod ros_types;
 pub mod runtime;
+pub mod sim_physics;
 
 pub use physics::NodePhysics;
 pub use runtime::{run, NodeConfig, NodeError, RunSummary};
