@@ -878,6 +878,10 @@ pub struct Runner {
     pub rates: SampleRates,
     /// Completed cycles.
     pub cycles: Vec<CycleSummary>,
+    /// The wear accumulators of the last completed cycle (grid order).
+    pub last_wear: Vec<NodeAccumulator>,
+    /// Start and end time of the last completed cycle [s].
+    pub last_cycle_span: (f64, f64),
     current: CycleSummary,
     traj: Vec<[f64; 5]>,
     prev_traj: Option<Vec<[f64; 5]>>,
@@ -890,6 +894,8 @@ impl Runner {
             cycle,
             rates,
             cycles: Vec::new(),
+            last_wear: Vec::new(),
+            last_cycle_span: (0.0, 0.0),
             current: CycleSummary::default(),
             traj: Vec::with_capacity(TRAJECTORY_SAMPLES),
             prev_traj: None,
@@ -980,9 +986,11 @@ impl Runner {
         s.index = self.cycles.len();
         s.damage =
             crate::wear::cycle_damage(&sim.state.wear, &sim.wear_nodes, &sim.model.params.wear);
-        for a in sim.state.wear.iter_mut() {
-            *a = NodeAccumulator::default();
-        }
+        let n = sim.state.wear.len();
+        self.last_wear =
+            std::mem::replace(&mut sim.state.wear, vec![NodeAccumulator::default(); n]);
+        let end = sim.state.t;
+        self.last_cycle_span = (end - self.cycle, end);
         let traj = std::mem::take(&mut self.traj);
         if let Some(prev) = &self.prev_traj {
             let n = prev.len().min(traj.len()).max(1);

@@ -7,12 +7,14 @@ use std::time::Instant;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use knee_sim::gait::Gait;
+use knee_sim::msgs::builtin_interfaces::Time;
 use knee_sim::msgs::geometry_msgs::{PoseStamped, TwistStamped, WrenchStamped};
 use knee_sim::msgs::knee_sim_msgs::{ContactState, WearState};
 use knee_sim::msgs::sensor_msgs::PointCloud2;
-use knee_sim::msgs::std_msgs::Float64;
+use knee_sim::msgs::std_msgs::{Float64, Header};
 use knee_sim::msgs::tf2_msgs::TFMessage;
-use knee_sim::record::{Channel, RecordOptions, Recorder};
+use knee_sim::node::{outputs, sim_physics};
+use knee_sim::record::{record_wear_cycle, Channel, RecordOptions, Recorder};
 use knee_sim::sim::{Runner, Sample, SampleRates, Simulation};
 use knee_sim::{topics, Params};
 use serde_json::json;
@@ -94,33 +96,50 @@ fn record_sample(
 ) -> knee_sim::Result<()> {
     let t = sim.state.t;
     let ns = (t * 1e9).round() as u64;
+    let stamp = Time::from_secs_f64(t);
     match kind {
         Sample::Pose | Sample::PoseAndPressure => {
-            r.write(&ch.pose, ns, &topics::pose(t, sim))?;
-            r.write(&ch.tf, ns, &topics::tf(t, sim))?;
-            r.write(&ch.twist, ns, &topics::twist(t, sim))?;
-            let g = gait.at(t);
-            r.write(&ch.flexion, ns, &topics::flexion(g.flexion))?;
-            r.write(&ch.load, ns, &topics::wrench(t, &sim.data.external))?;
+            let snap = sim_physics::snapshot(sim, kind == Sample::PoseAndPressure);
+            r.write(&ch.pose, ns, &outputs::pose(&snap, stamp))?;
+            r.write(&ch.tf, ns, &outputs::tf(&snap, stamp))?;
+            r.write(&ch.twist, ns, &outputs::twist(&snap, stamp))?;
+            let flexion = Float64 {
+                data: gait.at(t).flexion,
+            };
+            r.write(&ch.flexion, ns, &flexion)?;
+            r.write(&ch.load, ns, &wrench_msg(&sim.data.external, stamp))?;
             if kind == Sample::PoseAndPressure {
-                r.write(&ch.contact, ns, &topics::contact_state(t, sim))?;
-                r.write(&ch.pressure, ns, &topics::contact_pressure(t, sim))?;
-                r.write(&ch.friction, ns, &topics::friction(t, sim))?;
+                r.write(&ch.contact, ns, &outputs::contact(&snap, stamp))?;
+                r.write(&ch.pressure, ns, &outputs::pressure_cloud(&snap, stamp))?;
+                r.write(&ch.friction, ns, &outputs::friction(&snap, stamp))?;
             }
         }
         Sample::CycleEnd => {
             if let Some(c) = runner.cycles.last() {
-                let n = sim.model.params.wear.cycles;
-                r.write(&ch.wear, ns, &topics::wear_state(t, n, &c.damage))?;
-                r.write(
-                    &ch.wear_map,
-                    ns,
-                    &topics::wear_map(t, n, &sim.wear_nodes, &c.damage),
-                )?;
+                let w = sim_physics::wear_snapshot(
+                    sim.model.params.wear.cycles,
+                    &sim.wear_nodes,
+                    &c.damage,
+                );
+                r.write(&ch.wear, ns, &outputs::wear(&w, stamp))?;
+                r.write(&ch.wear_map, ns, &outputs::wear_map(&w, stamp))?;
+                let (t0, t1) = runner.last_cycle_span;
+                record_wear_cycle(r, c.index, t0, t1, &sim.wear_nodes, &runner.last_wear)?;
             }
         }
     }
     Ok(())
+}
+
+/// The external load as the node receives it (frame `tibia`).
+fn wrench_msg(w: &knee_sim::dynamics::Wrench, stamp: Time) -> WrenchStamped {
+    WrenchStamped {
+        header: Header::new(stamp, outputs::TIBIA),
+        wrench: knee_sim::msgs::geometry_msgs::Wrench {
+            force: w.force.into(),
+            torque: w.moment.into(),
+        },
+    }
 }
 
 impl SimulateArgs {

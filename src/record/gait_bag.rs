@@ -10,8 +10,9 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::gait::{Gait, GaitOptions, GaitSamples};
-use crate::msgs::geometry_msgs::WrenchStamped;
-use crate::msgs::std_msgs::Float64;
+use crate::msgs::builtin_interfaces::Time;
+use crate::msgs::geometry_msgs::{Wrench, WrenchStamped};
+use crate::msgs::std_msgs::{Float64, Header};
 use crate::record::{Reader, RecordOptions, Recorder};
 use crate::topics;
 
@@ -125,12 +126,15 @@ pub fn write_gait(
         let t = k as f64 / rate;
         let g = gait.at(t0 + t);
         let ns = (t * 1e9).round() as u64;
-        rec.write(&flex, ns, &topics::flexion(g.flexion))?;
-        let w = crate::dynamics::Wrench {
-            force: g.force,
-            moment: g.moment,
+        rec.write(&flex, ns, &Float64 { data: g.flexion })?;
+        let w = WrenchStamped {
+            header: Header::new(Time::from_nanos(ns as i64), crate::node::outputs::TIBIA),
+            wrench: Wrench {
+                force: g.force.into(),
+                torque: g.moment.into(),
+            },
         };
-        rec.write(&load, ns, &topics::wrench(t, &w))?;
+        rec.write(&load, ns, &w)?;
     }
     rec.close()?;
     Ok(n)
