@@ -882,6 +882,8 @@ pub struct Runner {
     pub last_wear: Vec<NodeAccumulator>,
     /// Start and end time of the last completed cycle [s].
     pub last_cycle_span: (f64, f64),
+    /// When set, every accepted step appends (t [s], Ẍ [m/s²]) here (for the FFT).
+    pub step_log: Option<Vec<(f64, Vector3<f64>)>>,
     current: CycleSummary,
     traj: Vec<[f64; 5]>,
     prev_traj: Option<Vec<[f64; 5]>>,
@@ -896,6 +898,7 @@ impl Runner {
             cycles: Vec::new(),
             last_wear: Vec::new(),
             last_cycle_span: (0.0, 0.0),
+            step_log: None,
             current: CycleSummary::default(),
             traj: Vec::with_capacity(TRAJECTORY_SAMPLES),
             prev_traj: None,
@@ -933,6 +936,9 @@ impl Runner {
             while sim.state.t < target - 1e-12 {
                 sim.step(input, target)?;
                 self.track_peaks(sim);
+                if let Some(log) = &mut self.step_log {
+                    log.push((sim.state.t, sim.data.acc.x_dd));
+                }
             }
             sim.state.t = target;
             let eps = 1e-9;

@@ -53,13 +53,9 @@ pub struct StudyArgs {
     pub params: ParamArgs,
 }
 
-/// The simulation behind each case. The study machinery is complete; the runner that
-/// wraps `knee_sim::sim` arrives with the contact stage.
+/// The simulation behind each case.
 fn case_runner() -> anyhow::Result<Box<dyn CaseRunner>> {
-    anyhow::bail!(
-        "running studies needs the simulation's case runner (knee_sim::sim with the \
-         contact stage), which is not in this build yet; `--dry-run` checks the study file"
-    )
+    Ok(Box::new(knee_sim::study::sim_case::SimCaseRunner))
 }
 
 impl StudyArgs {

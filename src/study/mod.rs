@@ -18,6 +18,7 @@
 pub mod case;
 pub mod report;
 pub mod run;
+pub mod sim_case;
 pub mod spec;
 pub mod wear_report;
 
