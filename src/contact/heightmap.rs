@@ -23,12 +23,24 @@
 //! with each plane z = const and intersecting the rays with the slice's segments. Map
 //! vertices whose ray misses the condyle, meets it at a grazing angle (`e·n < 0.26`), or
 //! whose finite-difference normal disagrees with the facet's (a ray jumping between
-//! surface parts) are invalid; a query that touches an invalid vertex, or falls outside the
+//! surface parts), whose hit lies next to an open boundary of the mesh, or where the
+//! linear interpolation would err by more than `tolerance` (second differences of `r`
+//! over 8: creases of a faceted mesh) are invalid; a query that touches an invalid vertex, or falls outside the
 //! mapped (t, z) range, returns `None` and the caller uses the exact mesh distance.
 
 use nalgebra::{Point3, Vector3};
 
 use crate::geometry::Mesh;
+
+/// Vertices whose interpolation error exceeds the tolerance but not this many times it
+/// are "coarse": usable for the first-order depths that decide band membership (and
+/// stored with a negative `g`), but a node whose refined query touches one is evaluated
+/// with the exact distance.
+pub const COARSE_FACTOR: f64 = 10.0;
+
+/// The refined query skips its second lookup when the first-order error bound is below
+/// this [m].
+pub const REFINE_BELOW: f64 = 5e-8;
 
 /// Options of a height map.
 #[derive(Debug, Clone, Copy)]
@@ -41,6 +53,9 @@ pub struct MapOptions {
     pub angle_max: f64,
     /// Height of the flexion axis above the condyle's lowest point [m].
     pub axis_height: f64,
+    /// Largest interpolation error accepted at a map vertex [m]; vertices near creases
+    /// of the mesh that exceed it are left to the exact distance.
+    pub tolerance: f64,
 }
 
 /// The height map of one condyle.
@@ -58,24 +73,34 @@ pub struct HeightMap {
     pub(crate) z0: f64,
     pub(crate) dz: f64,
     pub(crate) nz: usize,
-    /// r at each vertex (row-major: index i·nz + j, i along t), NaN where no usable hit.
-    pub(crate) r: Vec<f32>,
-    /// g at each vertex, NaN where the vertex is unusable for interpolation.
-    pub(crate) g: Vec<f32>,
+    /// Per vertex (row-major: vertex i·nz + j, i along t) four f32: r (NaN where no
+    /// usable hit), g (positive where precise, negative (−g) where coarse, see
+    /// [`COARSE_FACTOR`], NaN where unusable), r_θ/r and r_z (the normal's terms).
+    pub(crate) data: Vec<f32>,
+    /// Largest normal curvature over the precise vertices [1/m]: bounds the first-order
+    /// depth's error `½·κ·(D·tan β)²`.
+    kappa: f64,
     valid: usize,
 }
 
 /// A map query's result: signed distance and outward normal (femur frame).
 pub type MapHit = (f64, Vector3<f64>);
 
+/// What [`HeightMap::locate`] finds: first-order distance, the surface point on the ray,
+/// the normal there, whether all four cell corners are precise, and the interpolated g.
+type Located = (f64, Point3<f64>, Vector3<f64>, bool, f64);
+
 impl HeightMap {
     /// Build the map of the part of `mesh` (femur frame, outward winding) with z in
     /// `z_range`, the axis at `axis` (x, y). `None` if no ray meets the surface.
+    /// Rays whose outermost hit is a triangle flagged in `exclude` (e.g. next to the
+    /// boundary of a cut mesh, where the exact distance is to the cut) are invalid.
     pub fn build(
         mesh: &Mesh,
         z_range: (f64, f64),
         axis: (f64, f64),
         opt: &MapOptions,
+        exclude: Option<&[bool]>,
     ) -> Option<HeightMap> {
         let (ax, ay) = axis;
         let theta_c = 0.5 * (opt.angle_min + opt.angle_max);
@@ -129,8 +154,10 @@ impl HeightMap {
             let zs = t.map(|v| mesh.vertices[v as usize].z);
             let lo = zs.iter().cloned().fold(f64::MAX, f64::min);
             let hi = zs.iter().cloned().fold(f64::MIN, f64::max);
-            let j0 = ((lo - zl) / dz).ceil().max(0.0) as usize;
-            let j1 = ((hi - zl) / dz).floor().min((nz - 1) as f64);
+            // generous bucket bounds: a plane that touches the triangle at its lowest or
+            // highest vertex must see it whatever the rounding (the crossing test decides)
+            let j0 = ((lo - zl) / dz).floor().max(0.0) as usize;
+            let j1 = ((hi - zl) / dz).ceil().min((nz - 1) as f64);
             if j1 < 0.0 {
                 continue;
             }
@@ -153,8 +180,16 @@ impl HeightMap {
                 let mut pts = [[0.0f64; 2]; 2];
                 let mut k = 0;
                 for e in 0..3 {
-                    let (a, b) = (p[e], p[(e + 1) % 3]);
                     if above[e] != above[(e + 1) % 3] {
+                        // interpolate from the lower-indexed vertex so that the two
+                        // triangles sharing an edge get bit-identical crossing points
+                        // (no gaps for a ray to slip through)
+                        let (va, vb) = (t[e], t[(e + 1) % 3]);
+                        let (a, b) = if va < vb {
+                            (p[e], p[(e + 1) % 3])
+                        } else {
+                            (p[(e + 1) % 3], p[e])
+                        };
                         let s = (z - a.z) / (b.z - a.z);
                         if k < 2 {
                             pts[k] = [a.x + s * (b.x - a.x), a.y + s * (b.y - a.y)];
@@ -191,7 +226,9 @@ impl HeightMap {
                     }
                     let s = num / den;
                     if s > best[i].0 {
-                        best[i] = (s, n);
+                        let bad = exclude.is_some_and(|e| e[ti as usize]);
+                        // an excluded facet poisons the ray: NaN normal fails the test below
+                        best[i] = (s, if bad { Vector3::repeat(f64::NAN) } else { n });
                     }
                 }
             }
@@ -206,7 +243,8 @@ impl HeightMap {
         }
         // g from central differences; vertices usable only if their stencil is valid and
         // the finite-difference normal agrees with the facet normal
-        let mut g = vec![f32::NAN; nt * nz];
+        let mut data = vec![f32::NAN; 4 * nt * nz];
+        let mut normals = vec![Vector3::<f64>::repeat(f64::NAN); nt * nz];
         let mut valid = 0;
         for (i, &e) in dirs.iter().enumerate().take(nt - 1).skip(1) {
             let t = t0 + i as f64 * dt;
@@ -232,8 +270,48 @@ impl HeightMap {
                 if nfd.dot(&facet_n[k]) < 0.98 {
                     continue;
                 }
-                g[k] = gg as f32;
+                // linear interpolation between vertices errs by about an eighth of the
+                // second difference: a crease of the mesh shows up here
+                let interp = ((rp - 2.0 * rc + rm).abs().max((rzp - 2.0 * rc + rzm).abs())) / 8.0;
+                let err = interp * gg;
+                if err > COARSE_FACTOR * opt.tolerance {
+                    continue;
+                }
+                let precise = err <= opt.tolerance;
+                // precise vertices carry +g, coarse ones −g (see `COARSE_FACTOR`)
+                data[4 * k] = rc as f32;
+                data[4 * k + 1] = if precise { gg as f32 } else { -(gg as f32) };
+                data[4 * k + 2] = rth as f32;
+                data[4 * k + 3] = rz as f32;
+                if precise {
+                    normals[k] = nfd;
+                }
                 valid += 1;
+            }
+        }
+        // every vertex's r (also of unusable ones) for the neighbours' interpolation
+        for (k, rv) in r.iter().enumerate() {
+            data[4 * k] = *rv;
+        }
+        // the largest normal curvature between neighbouring precise vertices
+        let mut kappa: f64 = 0.0;
+        let point = |i: usize, j: usize| {
+            let d = dirs[i];
+            let rr = r[i * nz + j] as f64;
+            Vector3::new(ax + rr * d[0], ay + rr * d[1], zl + j as f64 * dz)
+        };
+        for i in 1..nt - 2 {
+            for j in 1..nz - 2 {
+                let k = i * nz + j;
+                for (kn, (inb, jnb)) in [(k + nz, (i + 1, j)), (k + 1, (i, j + 1))] {
+                    let (a, b) = (normals[k], normals[kn]);
+                    if a.x.is_finite() && b.x.is_finite() {
+                        let ds = (point(inb, jnb) - point(i, j)).norm();
+                        if ds > 0.0 {
+                            kappa = kappa.max((b - a).norm() / ds);
+                        }
+                    }
+                }
             }
         }
         if valid == 0 {
@@ -250,10 +328,61 @@ impl HeightMap {
             z0: zl,
             dz,
             nz,
-            r,
-            g,
+            data,
+            kappa,
             valid,
         })
+    }
+
+    /// Bound of the first-order depth's error at depth `d` where `e·n = g`:
+    /// `½·κ·d²·tan²β` with `tan²β = 1/g² − 1` [m].
+    #[inline]
+    pub fn first_order_error(&self, d: f64, g: f64) -> f64 {
+        0.5 * self.kappa * d * d * (1.0 / (g * g) - 1.0)
+    }
+
+    /// Largest normal curvature of the mapped surface [1/m] (over the precise vertices).
+    pub fn max_curvature(&self) -> f64 {
+        self.kappa
+    }
+
+    /// Debug: (z, r, g) of the vertices of the row nearest to t = 0 with z within
+    /// `[z_lo, z_hi]`.
+    #[doc(hidden)]
+    pub fn debug_row(&self, z_lo: f64, z_hi: f64) -> Vec<(f64, f32, f32)> {
+        let i = ((0.0 - self.t0) / self.dt).round() as usize;
+        (0..self.nz)
+            .filter_map(|j| {
+                let z = self.z0 + j as f64 * self.dz;
+                let k = i * self.nz + j;
+                (z >= z_lo && z <= z_hi).then(|| (z, self.data[4 * k], self.data[4 * k + 1]))
+            })
+            .collect()
+    }
+
+    /// Debug: why a query at `p` fails: 0 ok, 1 behind the axis, 2 outside the t range,
+    /// 3 outside the z range, 4 invalid vertex.
+    #[doc(hidden)]
+    pub fn debug_reason(&self, p: &Point3<f64>) -> u8 {
+        let (dx, dy) = (p.x - self.ax, p.y - self.ay);
+        let u = dx * self.dc[0] + dy * self.dc[1];
+        let w = dx * self.pc[0] + dy * self.pc[1];
+        let rho = (u * u + w * w).sqrt();
+        if rho + u <= 1e-3 * rho {
+            return 1;
+        }
+        let fi = (w / (rho + u) - self.t0) / self.dt;
+        let fj = (p.z - self.z0) / self.dz;
+        if !(fi >= 0.0 && fi < (self.nt - 1) as f64) {
+            return 2;
+        }
+        if !(fj >= 0.0 && fj < (self.nz - 1) as f64) {
+            return 3;
+        }
+        if self.locate(p).is_none() {
+            return 4;
+        }
+        0
     }
 
     /// Number of usable map vertices.
@@ -268,13 +397,14 @@ impl HeightMap {
 
     /// Memory held by the map [bytes].
     pub fn memory(&self) -> usize {
-        (self.r.len() + self.g.len()) * 4
+        self.data.len() * 4
     }
 
-    /// Signed distance and outward normal at `p` (femur frame), `None` where the map
-    /// cannot represent the surface (see the module docs).
+    /// The map at `p` (femur frame): the first-order distance `(ρ − r)·g`, the surface
+    /// point on p's ray and the outward normal there. `None` where the map cannot
+    /// represent the surface (see the module docs).
     #[inline]
-    pub fn query(&self, p: &Point3<f64>) -> Option<MapHit> {
+    fn locate(&self, p: &Point3<f64>) -> Option<Located> {
         let (dx, dy) = (p.x - self.ax, p.y - self.ay);
         let u = dx * self.dc[0] + dy * self.dc[1];
         let w = dx * self.pc[0] + dy * self.pc[1];
@@ -292,25 +422,61 @@ impl HeightMap {
         let (i, j) = (fi as usize, fj as usize);
         let (a, b) = (fi - i as f64, fj - j as f64);
         let k = i * self.nz + j;
-        let nz = self.nz;
-        let g = |k: usize| self.g[k] as f64;
-        let r = |k: usize| self.r[k] as f64;
+        let v = |k: usize| -> &[f32] { &self.data[4 * k..4 * k + 4] };
+        let (c00, c01, c10, c11) = (v(k), v(k + 1), v(k + self.nz), v(k + self.nz + 1));
         let (w00, w01, w10, w11) = ((1.0 - a) * (1.0 - b), (1.0 - a) * b, a * (1.0 - b), a * b);
-        let gi = w00 * g(k) + w01 * g(k + 1) + w10 * g(k + nz) + w11 * g(k + nz + 1);
+        let mix = |f: usize, abs: bool| {
+            let x = |c: &[f32]| {
+                if abs {
+                    (c[f] as f64).abs()
+                } else {
+                    c[f] as f64
+                }
+            };
+            w00 * x(c00) + w01 * x(c01) + w10 * x(c10) + w11 * x(c11)
+        };
+        let gi = mix(1, true);
         if !gi.is_finite() {
             return None;
         }
-        let ri = w00 * r(k) + w01 * r(k + 1) + w10 * r(k + nz) + w11 * r(k + nz + 1);
+        let precise = c00[1] > 0.0 && c01[1] > 0.0 && c10[1] > 0.0 && c11[1] > 0.0;
+        let ri = mix(0, false);
         let d = (rho - ri) * gi;
-        // normal from central differences at the corners (their stencils are valid)
-        let rt = |k: usize| (r(k + nz) - r(k - nz)) / (2.0 * self.dt);
-        let rz = |k: usize| (r(k + 1) - r(k - 1)) / (2.0 * self.dz);
-        let rti = w00 * rt(k) + w01 * rt(k + 1) + w10 * rt(k + nz) + w11 * rt(k + nz + 1);
-        let rzi = w00 * rz(k) + w01 * rz(k + 1) + w10 * rz(k + nz) + w11 * rz(k + nz + 1);
-        let rth = rti * (1.0 + t * t) / (2.0 * ri);
+        let (rth, rzi) = (mix(2, false), mix(3, false));
         let e = [dx / rho, dy / rho];
         let eth = [e[1], -e[0]];
         let n = Vector3::new(e[0] - rth * eth[0], e[1] - rth * eth[1], -rzi);
-        Some((d, n / n.norm()))
+        let s = Point3::new(self.ax + ri * e[0], self.ay + ri * e[1], p.z);
+        Some((d, s, n / n.norm(), precise, gi))
+    }
+
+    /// First-order signed distance and outward normal at `p` (femur frame): the distance
+    /// to the tangent plane where p's ray meets the surface. What the SIMD kernel
+    /// computes (in f32).
+    #[inline]
+    pub fn query_first_order(&self, p: &Point3<f64>) -> Option<MapHit> {
+        self.locate(p).map(|(d, _, n, _, _)| (d, n))
+    }
+
+    /// Signed distance and outward normal at `p` (femur frame), `None` where the map
+    /// cannot represent the surface to its tolerance (also at coarse vertices). One
+    /// refinement of [`Self::query_first_order`]: the
+    /// estimated closest point `f = p − D₁·n₁` is looked up again and the distance taken
+    /// to the tangent plane there, which removes the first-order estimate's error
+    /// `≈ ½·κ·(D·tan β)²` (β the angle between the ray and the normal) down to higher
+    /// order — it matters on strongly curved, tilted parts such as condyle edges.
+    #[inline]
+    pub fn query(&self, p: &Point3<f64>) -> Option<MapHit> {
+        let (d1, _, n1, ok1, g1) = self.locate(p)?;
+        if !ok1 {
+            return None;
+        }
+        // the first-order error bound ½·κ·D²·tan²β; refine only where it matters
+        if self.first_order_error(d1, g1) < REFINE_BELOW {
+            return Some((d1, n1));
+        }
+        let f = p - n1 * d1;
+        let (_, s, n, ok2, _) = self.locate(&f)?;
+        ok2.then(|| ((p - s).dot(&n), n))
     }
 }

@@ -38,10 +38,12 @@
 //! only an inner band of nodes — those within `coherence_inner` of the surface when the
 //! band was built — and rebuilds the band from an outer list (within `coherence_outer`)
 //! or, rarely, from a full pass. A band stays valid while a bound on the femur's motion
-//! since it was built, `δ = ‖R − R₀‖_F·ρ₀ + ‖X − X₀‖` (ρ₀ the largest node distance from
-//! X₀), with a 5 % and 5 µm safety margin, stays below the band's width: the distance
+//! since it was built, `δ = ‖R − R₀‖₂·ρ₀ + ‖X − X₀‖` (ρ₀ the largest node distance from
+//! X₀), with a 5 % and 10 µm safety margin, stays below the band's width: the distance
 //! changes by at most δ, so every node that can be in contact is in the band and the
-//! contacts are exactly those of a full pass.
+//! contacts are exactly those of a full pass. Band membership uses the first-order map
+//! depth, which on the (convex) condyles never exceeds the true distance by more than its
+//! interpolation error; the margin covers that.
 //!
 //! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
 //! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
@@ -59,6 +61,7 @@
 //! ```
 
 pub mod heightmap;
+pub mod sequence;
 pub mod simd;
 pub mod surface;
 
@@ -125,13 +128,16 @@ pub struct ContactParams {
     /// Sample spacing of the height maps on the femoral surface [m]. Default 1e-4.
     pub map_resolution: f64,
     /// Smallest ray angle of the height maps, from −y toward posterior [rad].
-    /// Default −0.5236 (−30°).
+    /// Default −1.0472 (−60°, anterior).
     pub map_angle_min: f64,
     /// Largest ray angle of the height maps [rad]. Default 2.0944 (120°).
     pub map_angle_max: f64,
     /// Height of the maps' flexion axes above each condyle's lowest point [m].
     /// Default 0.025.
     pub map_axis_height: f64,
+    /// Largest interpolation error of the height maps [m]; where a faceted mesh's creases
+    /// make it larger, the exact distance is used. Default 5e-7.
+    pub map_tolerance: f64,
 }
 
 impl Default for ContactParams {
@@ -148,9 +154,10 @@ impl Default for ContactParams {
             coherence_outer: 1e-3,
             block_cull: false,
             map_resolution: 1e-4,
-            map_angle_min: -30f64.to_radians(),
+            map_angle_min: -60f64.to_radians(),
             map_angle_max: 120f64.to_radians(),
             map_axis_height: 0.025,
+            map_tolerance: 5e-7,
         }
     }
 }
@@ -178,13 +185,14 @@ impl Section for ContactParams {
             self.map_angle_min + 0.1,
             2.8,
         )?;
-        if self.map_angle_max - self.map_angle_min > 2.8 {
+        if self.map_angle_max - self.map_angle_min > 3.3 {
             return Err(Error::param(
                 k("map_angle_max"),
-                "the mapped angle range may span at most 2.8 rad (160°)",
+                "the mapped angle range may span at most 3.3 rad (189°)",
             ));
         }
-        check::in_range(&k("map_axis_height"), self.map_axis_height, 0.002, 0.1)
+        check::in_range(&k("map_axis_height"), self.map_axis_height, 0.002, 0.1)?;
+        check::in_range(&k("map_tolerance"), self.map_tolerance, 1e-9, 1e-4)
     }
 }
 
@@ -340,7 +348,8 @@ pub struct DetectionStats {
     pub full_passes: u64,
     /// Inner bands rebuilt from the outer list.
     pub band_rebuilds: u64,
-    /// Nodes evaluated with the exact distance (fallback or exact mode).
+    /// Exact (parry) distance queries: nodes the maps could not answer, or every node
+    /// of exact mode, that the coarse lower bound did not cull.
     pub exact_queries: u64,
     /// Nodes evaluated in total.
     pub nodes_tested: u64,
@@ -371,7 +380,7 @@ pub struct ContactScratch {
     list: Vec<u32>,
     next_outer: Vec<u32>,
     next_inner: Vec<u32>,
-    depth32: Vec<f32>,
+    depth32: simd::Depths,
     stats: DetectionStats,
 }
 
@@ -437,9 +446,11 @@ impl std::fmt::Debug for ContactModel {
     }
 }
 
-/// Tolerance added to the coherence bounds for the difference between the map's and the
-/// exact distance and for f32 rounding [m].
-const BAND_SLACK: f64 = 5e-6;
+/// Tolerance added to the coherence bounds [m]: it covers the first-order map depth's
+/// interpolation error (≤ `COARSE_FACTOR` × `map_tolerance` = 5 µm by default), the
+/// refined depth's error and f32 rounding. Nodes whose first-order depth exceeds it are
+/// classified without the refined or exact depth.
+const BAND_SLACK: f64 = 1e-5;
 /// Relative safety on the motion bound (the map's distance is Lipschitz with a constant
 /// slightly above 1).
 const BAND_LIPSCHITZ: f64 = 1.05;
@@ -594,6 +605,119 @@ impl ContactModel {
         self.surface.signed_distance(&p, max_dist)
     }
 
+    /// The femur-origin height Y [m] at which the femur with rotation `rotation` and
+    /// origin at (x, ·, z) first touches the insert when lowered vertically (the smallest
+    /// penetration over all nodes is zero), found by sphere tracing from above: lowering
+    /// by the smallest distance never creates a penetration (the distance is
+    /// 1-Lipschitz). `None` if the femur is nowhere above the grid.
+    pub fn touch_height(&self, rotation: &Matrix3<f64>, x: f64, z: f64) -> Option<f64> {
+        let b = self.surface.bounds();
+        let top = self
+            .grid
+            .nodes
+            .iter()
+            .map(|n| n.position.y)
+            .fold(f64::MIN, f64::max);
+        // start with the whole component above the grid
+        let corners = (0..8).map(|k| {
+            Vector3::new(
+                if k & 1 == 0 { b.min.x } else { b.max.x },
+                if k & 2 == 0 { b.min.y } else { b.max.y },
+                if k & 4 == 0 { b.min.z } else { b.max.z },
+            )
+        });
+        let low = corners.map(|c| (rotation * c).y).fold(f64::MAX, f64::min);
+        let mut y = top - low + 0.002;
+        let mut st = FemurState {
+            position: Vector3::new(x, y, z),
+            rotation: *rotation,
+            velocity: Vector3::zeros(),
+            omega: Vector3::zeros(),
+        };
+        let all: Vec<u32> = (0..self.grid.nodes.len() as u32).collect();
+        let mut buf = simd::Depths::default();
+        // smallest distance over all nodes: the kernel's first-order depths where the maps
+        // answer, else the exact distance where the lower bound does not rule it out;
+        // `precise` uses the refined map depth for the nodes near the minimum
+        let min_depth = |st: &FemurState, buf: &mut simd::Depths, precise: bool| -> f64 {
+            let mut m = f64::INFINITY;
+            if let Some(maps) = &self.maps {
+                self.kernel
+                    .depths(maps, &self.grid, &all, &self.soa, st, buf);
+                for (i, d) in buf.d.iter().take(all.len()).enumerate() {
+                    if !d.is_nan() && !precise {
+                        m = m.min(*d as f64);
+                    } else if !d.is_nan() && (*d as f64) < m + 1e-5 {
+                        if let Some((dp, _)) = self.depth(i, st, 1.0) {
+                            m = m.min(dp);
+                        }
+                    }
+                }
+                for (i, d) in buf.d.iter().take(all.len()).enumerate() {
+                    if d.is_nan() {
+                        let p = st.to_femur(&self.grid.nodes[i].position);
+                        let cap = m.min(0.05);
+                        if self.surface.distance_lower_bound(&p) <= cap {
+                            if let Some((dp, _)) = self.surface.signed_distance(&p, cap) {
+                                m = m.min(dp);
+                            }
+                        }
+                    }
+                }
+            } else {
+                for i in 0..self.grid.nodes.len() {
+                    if let Some((d, _)) = self.depth(i, st, m.min(0.05)) {
+                        m = m.min(d);
+                    }
+                }
+            }
+            m
+        };
+        for _ in 0..200 {
+            st.position.y = y;
+            let m = min_depth(&st, &mut buf, false);
+            if !m.is_finite() {
+                return None;
+            }
+            if m.abs() < 1e-8 {
+                break;
+            }
+            y -= m;
+        }
+        for _ in 0..20 {
+            st.position.y = y;
+            let m = min_depth(&st, &mut buf, true);
+            if !m.is_finite() {
+                return None;
+            }
+            if m.abs() < 1e-10 {
+                break;
+            }
+            y -= m;
+        }
+        Some(y)
+    }
+
+    /// The height-map kernel's first-order f32 depths of every node at `state` (NaN
+    /// where the maps cannot answer), computed with `kernel` — for checking the SIMD
+    /// kernel against the scalar one. Empty without height maps. `Kernel::Avx2` must
+    /// only be passed if [`simd::Kernel::detect`] returned it.
+    pub fn kernel_depths(&self, kernel: simd::Kernel, state: &FemurState) -> Vec<f32> {
+        let mut out = simd::Depths::default();
+        if let Some(maps) = &self.maps {
+            let all: Vec<u32> = (0..self.grid.nodes.len() as u32).collect();
+            let k = if kernel == simd::Kernel::Avx2 && simd::Kernel::detect() != simd::Kernel::Avx2
+            {
+                simd::Kernel::Scalar
+            } else {
+                kernel
+            };
+            k.depths(maps, &self.grid, &all, &self.soa, state, &mut out);
+            out.d.truncate(all.len());
+        }
+        out.d
+    }
+
     /// One contact evaluation: detect → pressures → friction → resultants.
     pub fn evaluate(
         &self,
@@ -681,7 +805,11 @@ impl ContactModel {
     }
 
     fn band_holds(&self, b: &Band, x: &Vector3<f64>, r: &Matrix3<f64>, width: f64) -> bool {
-        let delta = (r - b.r0).norm() * b.reach + (x - b.x0).norm();
+        // ‖R − R₀‖₂ = ‖R·R₀ᵀ − I‖₂ = 2·|sin(α/2)|, α the angle of R·R₀ᵀ:
+        // 4·sin²(α/2) = 2·(1 − cos α) = 3 − tr(R·R₀ᵀ)
+        let tr = (r * b.r0.transpose()).trace();
+        let spectral = (3.0 - tr).max(0.0).sqrt();
+        let delta = spectral * b.reach + (x - b.x0).norm();
         BAND_LIPSCHITZ * delta + BAND_SLACK < width
     }
 
@@ -739,24 +867,47 @@ impl ContactModel {
                 self.kernel
                     .depths(maps, &self.grid, nodes, soa, state, &mut depth);
                 for (k, &i) in nodes.iter().enumerate() {
-                    let d32 = depth[k];
+                    let d32 = depth.d[k];
                     if d32.is_nan() {
                         // the map cannot say: exact distance
-                        s.stats.exact_queries += 1;
-                        if let Some((d, n)) = self.exact_for(i, state, threshold) {
+                        if let Some((d, n)) = self.exact_for(i, state, threshold, &mut s.stats) {
                             record(i, d, &mut s.hits, Some(n));
                         }
-                    } else if (d32 as f64) <= threshold + 1e-7 {
-                        let node = &self.grid.nodes[i as usize];
-                        let map = maps.maps[node.condyle.index()].as_ref();
-                        let p = state.to_femur(&node.position);
-                        match map.and_then(|m| m.query(&p)) {
-                            Some((d, n)) => record(i, d, &mut s.hits, Some(n)),
-                            None => {
-                                s.stats.exact_queries += 1;
-                                if let Some((d, n)) = self.exact_for(i, state, threshold) {
-                                    record(i, d, &mut s.hits, Some(n));
-                                }
+                        continue;
+                    }
+                    let d = d32 as f64;
+                    if d > BAND_SLACK {
+                        // clearly apart: band membership from the first-order depth
+                        if d <= threshold {
+                            record(i, d, &mut s.hits, None);
+                        }
+                        continue;
+                    }
+                    // near or in contact: the kernel's depth where it is precise and its
+                    // first-order error bound ½·κ·D²·tan²β is negligible, else the
+                    // refined map depth, else the exact one
+                    let node = &self.grid.nodes[i as usize];
+                    let map = maps.maps[node.condyle.index()].as_ref();
+                    let g = depth.g[k] as f64;
+                    if let Some(m) = map {
+                        if g > 0.0 && m.first_order_error(d, g) < heightmap::REFINE_BELOW {
+                            let n = Vector3::new(
+                                depth.nx[k] as f64,
+                                depth.ny[k] as f64,
+                                depth.nz[k] as f64,
+                            );
+                            record(i, d, &mut s.hits, Some(n));
+                            continue;
+                        }
+                    }
+                    let p = state.to_femur(&node.position);
+                    match map.and_then(|m| m.query(&p)) {
+                        Some((d, n)) => record(i, d, &mut s.hits, Some(n)),
+                        None => {
+                            if let Some((d, n)) =
+                                self.exact_for(i, state, threshold.max(0.0), &mut s.stats)
+                            {
+                                record(i, d, &mut s.hits, Some(n));
                             }
                         }
                     }
@@ -765,8 +916,7 @@ impl ContactModel {
             }
             None => {
                 for &i in nodes {
-                    s.stats.exact_queries += 1;
-                    if let Some((d, n)) = self.exact_for(i, state, threshold) {
+                    if let Some((d, n)) = self.exact_for(i, state, threshold, &mut s.stats) {
                         record(i, d, &mut s.hits, Some(n));
                     }
                 }
@@ -775,11 +925,18 @@ impl ContactModel {
     }
 
     /// Exact signed distance of node `i` if it may be within `threshold` (else None).
-    fn exact_for(&self, i: u32, state: &FemurState, threshold: f64) -> Option<(f64, Vector3<f64>)> {
+    fn exact_for(
+        &self,
+        i: u32,
+        state: &FemurState,
+        threshold: f64,
+        stats: &mut DetectionStats,
+    ) -> Option<(f64, Vector3<f64>)> {
         let p = state.to_femur(&self.grid.nodes[i as usize].position);
         if self.surface.distance_lower_bound(&p) > threshold + BAND_SLACK {
             return None;
         }
+        stats.exact_queries += 1;
         let (d, n) = self
             .surface
             .signed_distance(&p, threshold.max(0.0) + self.max_depth)?;
@@ -984,8 +1141,10 @@ fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Resul
         angle_min: c.map_angle_min,
         angle_max: c.map_angle_max,
         axis_height: c.map_axis_height,
+        tolerance: c.map_tolerance,
     };
     let mut maps: [Option<HeightMap>; 2] = [None, None];
+    let exclude = femur.near_boundary(2);
     for cond in Condyle::BOTH {
         let positive = (cond == Condyle::Medial) == medial_positive_z;
         let on_side = |z: f64| if positive { z >= z_split } else { z < z_split };
@@ -1008,8 +1167,13 @@ fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Resul
         } else {
             (zl - m, (zh + m).min(z_split))
         };
-        maps[cond.index()] =
-            HeightMap::build(femur, (zl, zh), (low.x, low.y + c.map_axis_height), &opt);
+        maps[cond.index()] = HeightMap::build(
+            femur,
+            (zl, zh),
+            (low.x, low.y + c.map_axis_height),
+            &opt,
+            Some(&exclude),
+        );
     }
     Ok(CondyleMaps { maps })
 }

@@ -65,6 +65,39 @@ impl Soa {
     }
 }
 
+/// The kernel's per-node output (f32, same order as the node list, padded): first-order
+/// depth `d` (NaN where the maps cannot answer), the femur's outward normal (femur
+/// frame) and `g` — the interpolated `e·n`, negative when a corner of the node's cell is
+/// coarse (the depth is then only good for band membership).
+#[derive(Debug, Clone, Default)]
+pub struct Depths {
+    /// First-order signed distance [m].
+    pub d: Vec<f32>,
+    /// Outward unit normal, x component (femur frame).
+    pub nx: Vec<f32>,
+    /// y component.
+    pub ny: Vec<f32>,
+    /// z component.
+    pub nz: Vec<f32>,
+    /// ±g (see the type's docs).
+    pub g: Vec<f32>,
+}
+
+impl Depths {
+    fn reset(&mut self, n: usize) {
+        for v in [
+            &mut self.d,
+            &mut self.nx,
+            &mut self.ny,
+            &mut self.nz,
+            &mut self.g,
+        ] {
+            v.clear();
+            v.resize(n, f32::NAN);
+        }
+    }
+}
+
 /// Which kernel evaluates the height maps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernel {
@@ -86,9 +119,9 @@ impl Kernel {
         Kernel::Scalar
     }
 
-    /// f32 depths of `nodes` (positions in `soa`, same order) into `out` (resized to the
-    /// padded length; entries past `nodes.len()` are meaningless). Nodes must be grouped
-    /// medial first, as every list of the contact model is.
+    /// Depths and normals of `nodes` (positions in `soa`, same order) into `out`
+    /// (resized to the padded length; entries past `nodes.len()` are meaningless).
+    /// Nodes must be grouped medial first, as every list of the contact model is.
     pub(super) fn depths(
         &self,
         maps: &CondyleMaps,
@@ -96,10 +129,9 @@ impl Kernel {
         nodes: &[u32],
         soa: &Soa,
         state: &FemurState,
-        out: &mut Vec<f32>,
+        out: &mut Depths,
     ) {
-        out.clear();
-        out.resize(soa.x.len(), f32::NAN);
+        out.reset(soa.x.len());
         let split = nodes.partition_point(|&i| grid.nodes[i as usize].condyle == Condyle::Medial);
         let frame = Frame::new(state);
         for (c, range) in [(0, 0..split), (1, split..nodes.len())] {
@@ -192,9 +224,10 @@ fn scalar(
     f: &Frame,
     soa: &Soa,
     range: std::ops::Range<usize>,
-    out: &mut [f32],
+    out: &mut Depths,
 ) {
     let rt = &f.rt;
+    let v = &map.data;
     for n in range {
         let dx = soa.x[n] - f.x[0];
         let dy = soa.y[n] - f.x[1];
@@ -213,21 +246,41 @@ fn scalar(
         let fj = (pz - k.z0) * k.inv_dz;
         let inside = den > 1e-3 * rho && fi >= 0.0 && fi < k.imax && fj >= 0.0 && fj < k.jmax;
         if !inside {
-            out[n] = f32::NAN;
+            out.d[n] = f32::NAN;
             continue;
         }
         let (i, j) = (fi as i32, fj as i32);
         let (a, b) = (fi - i as f32, fj - j as f32);
-        let idx = (i * k.nz + j) as usize;
-        let nz = k.nz as usize;
-        let lerp = |v: &[f32]| {
-            let c0 = v[idx] + b * (v[idx + 1] - v[idx]);
-            let c1 = v[idx + nz] + b * (v[idx + nz + 1] - v[idx + nz]);
+        // vertex records are 4 f32: r, g, r_θ/r, r_z
+        let c = [
+            4 * (i * k.nz + j) as usize,
+            4 * (i * k.nz + j + 1) as usize,
+            4 * ((i + 1) * k.nz + j) as usize,
+            4 * ((i + 1) * k.nz + j + 1) as usize,
+        ];
+        let lerp = |f: usize, abs: bool| {
+            let x = |q: usize| if abs { v[q + f].abs() } else { v[q + f] };
+            let c0 = x(c[0]) + b * (x(c[1]) - x(c[0]));
+            let c1 = x(c[2]) + b * (x(c[3]) - x(c[2]));
             c0 + a * (c1 - c0)
         };
-        let r = lerp(&map.r);
-        let g = lerp(&map.g);
-        out[n] = (rho - r) * g;
+        let r = lerp(0, false);
+        let g = lerp(1, true);
+        let rth = lerp(2, false);
+        let rz = lerp(3, false);
+        let gmin = v[c[0] + 1]
+            .min(v[c[1] + 1])
+            .min(v[c[2] + 1])
+            .min(v[c[3] + 1]);
+        out.d[n] = (rho - r) * g;
+        let inv = 1.0 / rho;
+        let (e0, e1) = (ex * inv, ey * inv);
+        let (nx, ny, nzz) = (e0 - rth * e1, e1 + rth * e0, -rz);
+        let l = 1.0 / (nx * nx + ny * ny + nzz * nzz).sqrt();
+        out.nx[n] = nx * l;
+        out.ny[n] = ny * l;
+        out.nz[n] = nzz * l;
+        out.g[n] = if gmin > 0.0 { g } else { -g };
     }
 }
 
@@ -235,13 +288,14 @@ fn scalar(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{HeightMap, MapConsts, Soa};
+    use super::{Depths, HeightMap, MapConsts, Soa};
 
     /// AVX2+FMA twin of [`super::scalar`], 8 nodes per iteration.
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA. `soa` must be padded (every 8-wide load from an
-    /// index below its length is in bounds) and `out` at least as long as `soa.x`.
+    /// index below its length is in bounds) and `out`'s vectors at least as long as
+    /// `soa.x`.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn depths(
         map: &HeightMap,
@@ -249,7 +303,7 @@ mod avx2 {
         f: &super::Frame,
         soa: &Soa,
         range: std::ops::Range<usize>,
-        out: &mut [f32],
+        out: &mut Depths,
     ) {
         let set = |v: f32| _mm256_set1_ps(v);
         let (x0, y0, z0) = (set(f.x[0]), set(f.x[1]), set(f.x[2]));
@@ -261,15 +315,18 @@ mod avx2 {
         // the largest index whose +1 neighbour is still inside: max − 1 in cell units
         let (icap, jcap) = (set(k.imax - 1.0), set(k.jmax - 1.0));
         let zero = _mm256_setzero_ps();
+        let one = set(1.0);
         let eps = set(1e-3);
         let nan = set(f32::NAN);
+        let sign = set(-0.0);
         let nzv = _mm256_set1_epi32(k.nz);
-        let one_i = _mm256_set1_epi32(1);
-        let r = map.r.as_ptr();
-        let g = map.g.as_ptr();
+        // vertex records are 4 f32 (r, g, r_θ/r, r_z): element index 4·vertex
+        let four = _mm256_set1_epi32(4);
+        let nz4 = _mm256_set1_epi32(4 * k.nz);
+        let base = map.data.as_ptr();
         let mut n = range.start;
         while n < range.end {
-            // SAFETY: the padding guarantees n + 8 ≤ soa.x.len() = out.len()
+            // SAFETY: the padding guarantees n + 8 ≤ soa.x.len() ≤ out lengths
             let dx = _mm256_sub_ps(_mm256_loadu_ps(soa.x.as_ptr().add(n)), x0);
             let dy = _mm256_sub_ps(_mm256_loadu_ps(soa.y.as_ptr().add(n)), y0);
             let dz = _mm256_sub_ps(_mm256_loadu_ps(soa.z.as_ptr().add(n)), z0);
@@ -318,24 +375,50 @@ mod avx2 {
             let jj = _mm256_cvttps_epi32(fjc);
             let a = _mm256_sub_ps(fi, _mm256_cvtepi32_ps(ii));
             let b = _mm256_sub_ps(fj, _mm256_cvtepi32_ps(jj));
-            let idx = _mm256_add_epi32(_mm256_mullo_epi32(ii, nzv), jj);
-            let idx1 = _mm256_add_epi32(idx, one_i);
-            let idxn = _mm256_add_epi32(idx, nzv);
-            let idxn1 = _mm256_add_epi32(idxn, one_i);
-            let lerp = |p: *const f32| {
-                let v00 = _mm256_i32gather_ps::<4>(p, idx);
-                let v01 = _mm256_i32gather_ps::<4>(p, idx1);
-                let v10 = _mm256_i32gather_ps::<4>(p, idxn);
-                let v11 = _mm256_i32gather_ps::<4>(p, idxn1);
+            let idx = _mm256_slli_epi32::<2>(_mm256_add_epi32(_mm256_mullo_epi32(ii, nzv), jj));
+            let idx1 = _mm256_add_epi32(idx, four);
+            let idxn = _mm256_add_epi32(idx, nz4);
+            let idxn1 = _mm256_add_epi32(idxn, four);
+            let corners = |field: usize| {
+                let p = base.add(field);
+                (
+                    _mm256_i32gather_ps::<4>(p, idx),
+                    _mm256_i32gather_ps::<4>(p, idx1),
+                    _mm256_i32gather_ps::<4>(p, idxn),
+                    _mm256_i32gather_ps::<4>(p, idxn1),
+                )
+            };
+            let lerp = |(v00, v01, v10, v11): (__m256, __m256, __m256, __m256)| {
                 let c0 = _mm256_fmadd_ps(b, _mm256_sub_ps(v01, v00), v00);
                 let c1 = _mm256_fmadd_ps(b, _mm256_sub_ps(v11, v10), v10);
                 _mm256_fmadd_ps(a, _mm256_sub_ps(c1, c0), c0)
             };
-            let rr = lerp(r);
-            let gg = lerp(g);
+            let rr = lerp(corners(0));
+            let (g00, g01, g10, g11) = corners(1);
+            let gmin = _mm256_min_ps(_mm256_min_ps(g00, g01), _mm256_min_ps(g10, g11));
+            // g's sign bit marks coarse vertices; the depth uses |g|
+            let abs = |v: __m256| _mm256_andnot_ps(sign, v);
+            let gg = lerp((abs(g00), abs(g01), abs(g10), abs(g11)));
+            let rth = lerp(corners(2));
+            let rz = lerp(corners(3));
             let d = _mm256_mul_ps(_mm256_sub_ps(rho, rr), gg);
             let d = _mm256_blendv_ps(nan, d, ok);
-            _mm256_storeu_ps(out.as_mut_ptr().add(n), d);
+            // the normal e − (r_θ/r)·e_θ − r_z·ẑ, e_θ = (e_y, −e_x)
+            let inv = _mm256_div_ps(one, rho);
+            let (e0, e1) = (_mm256_mul_ps(ex, inv), _mm256_mul_ps(ey, inv));
+            let nx = _mm256_fnmadd_ps(rth, e1, e0);
+            let ny = _mm256_fmadd_ps(rth, e0, e1);
+            let nzz = _mm256_sub_ps(zero, rz);
+            let l2 = _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
+            let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
+            // precise (all corners g > 0): +g, else −g
+            let precise = _mm256_cmp_ps::<_CMP_GT_OQ>(gmin, zero);
+            let gs = _mm256_blendv_ps(_mm256_or_ps(gg, sign), gg, precise);
+            _mm256_storeu_ps(out.d.as_mut_ptr().add(n), d);
+            _mm256_storeu_ps(out.nx.as_mut_ptr().add(n), _mm256_mul_ps(nx, l));
+            _mm256_storeu_ps(out.ny.as_mut_ptr().add(n), _mm256_mul_ps(ny, l));
+            _mm256_storeu_ps(out.nz.as_mut_ptr().add(n), _mm256_mul_ps(nzz, l));
+            _mm256_storeu_ps(out.g.as_mut_ptr().add(n), gs);
             n += 8;
         }
     }

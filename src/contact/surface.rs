@@ -106,14 +106,16 @@ impl FemurSurface for MeshSurface {
     }
 }
 
-/// Lower bounds of the unsigned distance to a mesh on a coarse voxel grid: each voxel
-/// holds `dist(centre) − half diagonal`, a lower bound for every point inside it (the
-/// distance is 1-Lipschitz); outside the grid the distance to the grid box is a bound.
+/// Lower bounds of the unsigned distance to a mesh from a coarse grid of exact distances
+/// at the grid's vertices: the distance is 1-Lipschitz, so for a point p in a cell,
+/// `d(p) ≥ max over the cell's corners c of (d(c) − |p − c|)`. Outside the grid the
+/// distance to the grid box is a bound (the mesh lies inside it).
 struct LowerBoundGrid {
     origin: Point3<f64>,
     cell: f64,
+    /// Vertices per axis.
     n: [usize; 3],
-    lb: Vec<f32>,
+    d: Vec<f32>,
     outer: Bounds,
 }
 
@@ -122,54 +124,59 @@ impl LowerBoundGrid {
         let origin = b.min - Vector3::repeat(margin);
         let ext = b.extent() + Vector3::repeat(2.0 * margin);
         let n = [
-            (ext.x / cell).ceil() as usize,
-            (ext.y / cell).ceil() as usize,
-            (ext.z / cell).ceil() as usize,
+            (ext.x / cell).ceil() as usize + 1,
+            (ext.y / cell).ceil() as usize + 1,
+            (ext.z / cell).ceil() as usize + 1,
         ];
-        let half_diag = 0.5 * cell * 3f64.sqrt();
-        let mut lb = Vec::with_capacity(n[0] * n[1] * n[2]);
+        let mut d = Vec::with_capacity(n[0] * n[1] * n[2]);
         for i in 0..n[0] {
             for j in 0..n[1] {
                 for k in 0..n[2] {
-                    let c = origin
-                        + Vector3::new(
-                            (i as f64 + 0.5) * cell,
-                            (j as f64 + 0.5) * cell,
-                            (k as f64 + 0.5) * cell,
-                        );
-                    let d = tm.distance_to_local_point(&na_p(&c), false);
-                    // f32 rounding downward keeps it a lower bound
-                    lb.push(((d - half_diag).max(0.0) as f32) * 0.999_99);
+                    let c = origin + Vector3::new(i as f64, j as f64, k as f64) * cell;
+                    let dist = tm.distance_to_local_point(&na_p(&c), false);
+                    // rounded down to f32 so it stays a lower bound
+                    d.push((dist as f32) * 0.999_99);
                 }
             }
         }
         let outer = Bounds {
             min: origin,
-            max: origin + Vector3::new(n[0] as f64 * cell, n[1] as f64 * cell, n[2] as f64 * cell),
+            max: origin
+                + Vector3::new(
+                    (n[0] - 1) as f64 * cell,
+                    (n[1] - 1) as f64 * cell,
+                    (n[2] - 1) as f64 * cell,
+                ),
         };
         LowerBoundGrid {
             origin,
             cell,
             n,
-            lb,
+            d,
             outer,
         }
     }
 
     fn lower_bound(&self, p: &Point3<f64>) -> f64 {
-        let d = self.outer.distance(p);
-        if d > 0.0 {
-            // outside the grid: the mesh lies at least `margin` inside the box
-            return d;
+        let out = self.outer.distance(p);
+        if out > 0.0 {
+            return out;
         }
         let f = (p - self.origin) / self.cell;
-        let idx = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+        let idx = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 2);
         let (i, j, k) = (
             idx(f.x, self.n[0]),
             idx(f.y, self.n[1]),
             idx(f.z, self.n[2]),
         );
-        self.lb[(i * self.n[1] + j) * self.n[2] + k] as f64
+        let mut lb: f64 = 0.0;
+        for c in 0..8 {
+            let (a, b, e) = (i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
+            let dc = self.d[(a * self.n[1] + b) * self.n[2] + e] as f64;
+            let corner = self.origin + Vector3::new(a as f64, b as f64, e as f64) * self.cell;
+            lb = lb.max(dc - (p - corner).norm());
+        }
+        lb
     }
 }
 

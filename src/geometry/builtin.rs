@@ -372,8 +372,7 @@ fn frontal_section(d: &FemurDims, tol: f64) -> Vec<Vector2<f64>> {
         let c = pa - re * na;
         c + re * Vector2::new(sign * b.sin(), b.cos())
     };
-    // the fillets rarely carry load: ten times the sag tolerance there
-    let nf = (((PI / 2.0 - ba) / arc_step(re, 10.0 * tol)).ceil() as usize).max(2);
+    let nf = (((PI / 2.0 - ba) / arc_step(re, tol)).ceil() as usize).max(2);
     // an even count puts a vertex on the crest (u = 0)
     let na = ((((2.0 * ba) / arc_step(rf, tol)).ceil() as usize).max(2) + 1) & !1;
     for i in 0..nf {

@@ -472,6 +472,26 @@ impl Mesh {
         .ok()
     }
 
+    /// Per triangle: whether it lies within `rings` vertex rings of an open boundary (or
+    /// non-manifold edge) — where a mesh that was cut (an articular "contact" surface)
+    /// stops representing the real part.
+    pub fn near_boundary(&self, rings: usize) -> Vec<bool> {
+        let (ring, boundary) = self.rings();
+        let mut near = boundary;
+        for _ in 0..rings {
+            let prev = near.clone();
+            for (v, r) in ring.iter().enumerate() {
+                if !prev[v] && r.iter().any(|&w| prev[w as usize]) {
+                    near[v] = true;
+                }
+            }
+        }
+        self.triangles
+            .iter()
+            .map(|t| t.iter().any(|&v| near[v as usize]))
+            .collect()
+    }
+
     /// Number of edges used by exactly one triangle (0 for a closed mesh).
     pub fn boundary_edge_count(&self) -> usize {
         self.edge_map().values().filter(|u| u.len() == 1).count()

@@ -1,0 +1,267 @@
+//! Contact evaluation benchmark (a bench binary that prints figures; not a timed test).
+//!
+//! `cargo bench --bench contact` (add `-- --quick` for fewer samples, `-- --gc6` for the
+//! 6th Grand Challenge implant too). For h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
+//! one contact evaluation (detect → pressures → friction → resultants) per state of a
+//! gait-like sequence sampled every 1e-4 s (an RKF45 step), single thread, timed one by
+//! one; prints the median and mean µs per evaluation, nodes tested and in contact per
+//! evaluation, how often the coherence lists were rebuilt, and the depth error of the
+//! height maps against the exact parry distance over the contact nodes of sampled states.
+
+use std::time::Instant;
+
+use knee_sim::contact::{
+    sequence, CondyleSummary, ContactModel, Detection, FemurState, NoFriction, NodeContact, Simd,
+};
+use knee_sim::geometry::StlFrame;
+use knee_sim::Params;
+use nalgebra::Vector3;
+
+struct Row {
+    label: String,
+    median: f64,
+    mean: f64,
+    p90: f64,
+    tested: f64,
+    contact: f64,
+    full: u64,
+    rebuilds: u64,
+    exact: f64,
+    depth_err: f64,
+}
+
+fn coulomb(n: &NodeContact, _c: &CondyleSummary) -> Vector3<f64> {
+    let u = n.slip_velocity;
+    let l = u.norm();
+    let mu = 0.065 * (l / 0.005).min(1.0);
+    if l > 0.0 {
+        -u * (mu * n.pressure / l)
+    } else {
+        Vector3::zeros()
+    }
+}
+
+fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_every: usize) -> Row {
+    let mut s = m.scratch();
+    for st in seq.iter().take(200) {
+        m.evaluate(st, &mut s, &mut NoFriction);
+    }
+    s.reset();
+    let before = s.stats();
+    let mut times = Vec::with_capacity(seq.len());
+    let (mut tested, mut contact) = (0usize, 0usize);
+    let mut fr = coulomb;
+    for st in seq {
+        let t0 = Instant::now();
+        let r = if friction {
+            m.evaluate(st, &mut s, &mut fr)
+        } else {
+            m.evaluate(st, &mut s, &mut NoFriction)
+        };
+        times.push(t0.elapsed().as_secs_f64() * 1e6);
+        tested += r.nodes_tested;
+        contact += r.nodes_in_contact;
+        std::hint::black_box(r);
+    }
+    let st = s.stats();
+    let n = seq.len() as f64;
+    let mean = times.iter().sum::<f64>() / n;
+    times.sort_by(|a, b| a.total_cmp(b));
+    // depth error of the detection against the exact distance on the contact nodes
+    let mut depth_err: f64 = 0.0;
+    if err_every > 0 {
+        let mut s2 = m.scratch();
+        for st in seq.iter().step_by(err_every) {
+            m.evaluate(st, &mut s2, &mut NoFriction);
+            for c in s2.contacts() {
+                if let Some((de, _)) = m.exact_depth(c.index as usize, st, 1e-3) {
+                    depth_err = depth_err.max((c.depth - de).abs());
+                }
+            }
+        }
+    }
+    Row {
+        label: label.to_string(),
+        median: times[times.len() / 2],
+        mean,
+        p90: times[times.len() * 9 / 10],
+        tested: tested as f64 / n,
+        contact: contact as f64 / n,
+        full: st.full_passes - before.full_passes,
+        rebuilds: st.band_rebuilds - before.band_rebuilds,
+        exact: (st.exact_queries - before.exact_queries) as f64 / n,
+        depth_err,
+    }
+}
+
+fn model(p: &Params) -> ContactModel {
+    let t = Instant::now();
+    let m = ContactModel::from_params(p).expect("model");
+    eprintln!(
+        "  built {:?} in {:.2} s ({} nodes, kernel {:?})",
+        m,
+        t.elapsed().as_secs_f64(),
+        m.grid().nodes.len(),
+        m.kernel()
+    );
+    m
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let with_gc6 = args.iter().any(|a| a == "--gc6");
+    let n = if quick { 2000 } else { 11000 };
+    let mut rows = Vec::new();
+    if args.iter().any(|a| a == "--profile") {
+        // evaluations only, for a profiler: the 0.4 mm case over and over
+        let p = Params::default();
+        let m = model(&p);
+        let seq = sequence::gait_like(&m, n, 1.1);
+        let mut s = m.scratch();
+        let t0 = Instant::now();
+        for _ in 0..20 {
+            for st in &seq {
+                std::hint::black_box(m.evaluate(st, &mut s, &mut NoFriction));
+            }
+        }
+        println!(
+            "{:.2} µs mean",
+            t0.elapsed().as_secs_f64() / (20 * seq.len()) as f64 * 1e6
+        );
+        return;
+    }
+    if args.iter().any(|a| a == "--kernel") {
+        let p = Params::default();
+        let m = model(&p);
+        let seq = sequence::gait_like(&m, 50, 1.1);
+        for k in [m.kernel(), knee_sim::contact::simd::Kernel::Scalar] {
+            let (mut nan, mut t) = (0usize, 0.0);
+            for st in &seq {
+                let _ = m.kernel_depths(k, st);
+                let t0 = Instant::now();
+                let d = m.kernel_depths(k, st);
+                t += t0.elapsed().as_secs_f64();
+                nan += d.iter().filter(|x| x.is_nan()).count();
+            }
+            println!(
+                "{k:?} kernel over all {} nodes: {:.1} µs per pass ({:.2} ns/node), {:.0} NaN per pass",
+                m.grid().nodes.len(),
+                t / seq.len() as f64 * 1e6,
+                t / seq.len() as f64 / m.grid().nodes.len() as f64 * 1e9,
+                nan as f64 / seq.len() as f64
+            );
+        }
+        return;
+    }
+    for h in [0.0006, 0.0004, 0.0002] {
+        let mut p = Params::default();
+        p.contact.mesh_size = h;
+        let m = model(&p);
+        let seq = sequence::gait_like(&m, n, 1.1);
+        let tag = format!("built-in h={:.1}mm", h * 1e3);
+        rows.push(run(&format!("{tag} AVX2/auto"), &m, &seq, false, n / 20));
+        if h == 0.0004 {
+            rows.push(run(
+                &format!("{tag} auto + Coulomb friction"),
+                &m,
+                &seq,
+                true,
+                0,
+            ));
+            let mut q = p.clone();
+            q.contact.simd = Simd::Scalar;
+            rows.push(run(
+                &format!("{tag} scalar kernel"),
+                &model(&q),
+                &seq,
+                false,
+                0,
+            ));
+            let mut q = p.clone();
+            q.contact.coherence = false;
+            rows.push(run(
+                &format!("{tag} no coherence"),
+                &model(&q),
+                &seq[..n / 20],
+                false,
+                0,
+            ));
+            let mut q = p.clone();
+            q.contact.detection = Detection::Exact;
+            rows.push(run(
+                &format!("{tag} exact (parry) + coherence"),
+                &model(&q),
+                &seq[..n / 10],
+                false,
+                0,
+            ));
+            let mut q = p.clone();
+            q.contact.block_cull = true;
+            q.contact.coherence = false;
+            rows.push(run(
+                &format!("{tag} block cull, no coherence"),
+                &model(&q),
+                &seq[..n / 20],
+                false,
+                0,
+            ));
+        }
+    }
+    if with_gc6 {
+        let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        let dir = [root.join("../shared"), root.join("../../shared")]
+            .into_iter()
+            .map(|b| b.join("reference/gc6_dm"))
+            .find(|d| d.exists());
+        match dir {
+            None => eprintln!("note: reference/gc6_dm not found, no GC6 figures"),
+            Some(d) => {
+                for h in [0.0006, 0.0004, 0.0002] {
+                    let mut p = Params::default();
+                    p.geometry.femur_stl = d
+                        .join("Femoral_Component_contact.stl")
+                        .display()
+                        .to_string();
+                    p.geometry.insert_stl =
+                        d.join("Tibial_Insert_contact.stl").display().to_string();
+                    p.geometry.stl_frame = StlFrame::RotateY180;
+                    p.contact.mesh_size = h;
+                    let m = model(&p);
+                    let seq = sequence::gait_like(&m, n, 1.1);
+                    rows.push(run(
+                        &format!("GC6 h={:.1}mm AVX2/auto", h * 1e3),
+                        &m,
+                        &seq,
+                        false,
+                        n / 20,
+                    ));
+                }
+            }
+        }
+    }
+    println!();
+    println!(
+        "| case | median µs | mean µs | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval | max |ΔD| µm |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} | {} | {:.1} | {} |",
+            r.label,
+            r.median,
+            r.mean,
+            r.p90,
+            r.tested,
+            r.contact,
+            r.full,
+            r.rebuilds,
+            r.exact,
+            if r.depth_err > 0.0 {
+                format!("{:.3}", r.depth_err * 1e6)
+            } else {
+                "-".into()
+            }
+        );
+    }
+}

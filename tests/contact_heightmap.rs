@@ -1,0 +1,231 @@
+//! The height-map fast path against the exact parry distance: depths within 2 µm over a
+//! sweep of poses on the built-in implant and the real GC6 implant; the SIMD kernel
+//! against the scalar one; coherence and block culling against full passes.
+
+use std::path::PathBuf;
+
+use knee_sim::contact::simd::Kernel;
+use knee_sim::contact::{sequence, ContactModel, FemurState, NoFriction};
+use knee_sim::geometry::StlFrame;
+use knee_sim::kinematics;
+use knee_sim::Params;
+use nalgebra::Vector3;
+
+/// `reference/gc6_dm` of the shared project directory, looked up as `../shared` of the
+/// crate (and of its parent, for worktrees). `None` (with a note) when absent, unless
+/// CI=true, where it must exist.
+fn gc6_dir() -> Option<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for base in [root.join("../shared"), root.join("../../shared")] {
+        let d = base.join("reference/gc6_dm");
+        if d.join("Femoral_Component_contact.stl").exists() {
+            return Some(d);
+        }
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but ../shared/reference/gc6_dm is missing");
+    }
+    eprintln!("note: ../shared/reference/gc6_dm not found; skipping the GC6 checks");
+    None
+}
+
+fn builtin(h: f64) -> ContactModel {
+    let mut p = Params::default();
+    p.contact.mesh_size = h;
+    ContactModel::from_params(&p).unwrap()
+}
+
+fn gc6(h: f64) -> Option<ContactModel> {
+    let d = gc6_dir()?;
+    let mut p = Params::default();
+    p.geometry.femur_stl = d
+        .join("Femoral_Component_contact.stl")
+        .display()
+        .to_string();
+    p.geometry.insert_stl = d.join("Tibial_Insert_contact.stl").display().to_string();
+    p.geometry.stl_frame = StlFrame::RotateY180;
+    p.contact.mesh_size = h;
+    Some(ContactModel::from_params(&p).unwrap())
+}
+
+/// Poses across the flexion range with abduction, rotation and AP shifts, each pressed
+/// `depth` below first touch.
+fn sweep(m: &ContactModel) -> Vec<FemurState> {
+    let rest = m.rest_state().position;
+    let cases = [
+        (0.0, 0.0, 0.0, 0.0, 1e-4),
+        (5.0, 1.5, -2.0, 0.001, 2e-4),
+        (15.0, -1.0, 4.0, -0.002, 1e-4),
+        (25.0, 2.0, -5.0, -0.003, 1.5e-4),
+        (40.0, -2.0, 3.0, -0.005, 1e-4),
+        (55.0, 1.0, -4.0, -0.006, 8e-5),
+        (70.0, 0.0, 6.0, -0.008, 5e-5),
+    ];
+    cases
+        .iter()
+        .map(|&(phi, th, ps, dx, depth)| {
+            let q = Vector3::new(
+                f64::to_radians(phi),
+                f64::to_radians(th),
+                f64::to_radians(ps),
+            );
+            let x = rest.x + dx;
+            let y = m
+                .touch_height(&kinematics::rotation(&q), x, rest.z)
+                .unwrap();
+            FemurState::at_rest(Vector3::new(x, y - depth, rest.z), q)
+        })
+        .collect()
+}
+
+/// Largest |D_map − D_exact| over the nodes within 0.1 mm of the surface, the number of
+/// such nodes and how many the maps left to the exact distance.
+fn map_error(m: &ContactModel, poses: &[FemurState]) -> (f64, usize, usize) {
+    let (mut worst, mut n, mut fallback) = (0.0f64, 0, 0);
+    for st in poses {
+        for i in 0..m.grid().nodes.len() {
+            let Some((de, ne)) = m.exact_depth(i, st, 1e-4) else {
+                continue;
+            };
+            n += 1;
+            match m.map_depth(i, st) {
+                Some((dm, nm)) => {
+                    worst = worst.max((dm - de).abs());
+                    // exact normals are facet normals; the map's are smooth
+                    assert!((nm - ne).norm() < 0.1, "normal {nm:?} vs {ne:?}");
+                }
+                None => fallback += 1,
+            }
+        }
+    }
+    (worst, n, fallback)
+}
+
+#[test]
+fn height_map_depth_matches_the_exact_distance_on_the_builtin_implant() {
+    let m = builtin(0.0004);
+    let poses = sweep(&m);
+    let (worst, n, fallback) = map_error(&m, &poses);
+    println!("built-in: {n} nodes within 0.1 mm, {fallback} left to the exact distance, max |ΔD| = {:.3} µm", worst * 1e6);
+    assert!(n > 2000);
+    assert!(worst < 2e-6, "max |ΔD| = {worst}");
+    assert!(
+        fallback * 100 < n,
+        "the map should cover the built-in condyles"
+    );
+}
+
+#[test]
+fn height_map_depth_matches_the_exact_distance_on_the_gc6_implant() {
+    let Some(m) = gc6(0.0004) else { return };
+    let poses = sweep(&m);
+    let (worst, n, fallback) = map_error(&m, &poses);
+    println!(
+        "GC6: {n} nodes within 0.1 mm, {fallback} left to the exact distance, max |ΔD| = {:.3} µm",
+        worst * 1e6
+    );
+    assert!(n > 2000);
+    assert!(worst < 2e-6, "max |ΔD| = {worst}");
+}
+
+#[test]
+fn simd_kernel_matches_the_scalar_kernel() {
+    let m = builtin(0.0004);
+    if Kernel::detect() != Kernel::Avx2 {
+        eprintln!("note: no AVX2 on this CPU; only the scalar kernel runs");
+    }
+    for st in sequence::gait_like(&m, 12, 1.1) {
+        let a = m.kernel_depths(Kernel::Scalar, &st);
+        let b = m.kernel_depths(Kernel::Avx2, &st);
+        assert_eq!(a.len(), m.grid().nodes.len());
+        let mut compared = 0;
+        for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(x.is_nan(), y.is_nan(), "node {i}: {x} vs {y}");
+            if !x.is_nan() {
+                // f32 with and without FMA: tens of nanometres (relative 4e-6 far away)
+                assert!(
+                    (x - y).abs() < 3e-8 + 4e-6 * x.abs(),
+                    "node {i}: {x} vs {y}"
+                );
+                compared += 1;
+            }
+            // and the kernel is the first-order f64 map distance in f32
+            if let Some(map) = m.height_maps().unwrap()[m.grid().nodes[i].condyle.index()] {
+                let p = st.to_femur(&m.grid().nodes[i].position);
+                if let (Some((d, _)), false) = (map.query_first_order(&p), x.is_nan()) {
+                    assert!(
+                        (d - *x as f64).abs() < 3e-8 + 4e-6 * d.abs(),
+                        "node {i}: {d} vs {x}"
+                    );
+                }
+            }
+        }
+        // nodes outside the mapped angles or between the condyles are NaN (exact path)
+        assert!(compared > m.grid().nodes.len() / 10, "{compared}");
+    }
+}
+
+#[test]
+fn height_map_pipeline_agrees_with_the_exact_pipeline() {
+    let m = builtin(0.0004);
+    let mut p = Params::default();
+    p.contact.detection = knee_sim::contact::Detection::Exact;
+    let ex = ContactModel::from_params(&p).unwrap();
+    let (mut sm, mut se) = (m.scratch(), ex.scratch());
+    for st in sequence::gait_like(&m, 10, 1.1) {
+        let a = m.evaluate(&st, &mut sm, &mut NoFriction);
+        let b = ex.evaluate(&st, &mut se, &mut NoFriction);
+        assert!(a.nodes_in_contact > 50);
+        let rel = (a.force - b.force).norm() / b.force.norm();
+        assert!(rel < 5e-3, "force {:?} vs {:?}", a.force, b.force);
+        let da = a.nodes_in_contact as i64 - b.nodes_in_contact as i64;
+        assert!(
+            da.abs() <= 2 + b.nodes_in_contact as i64 / 100,
+            "{} vs {}",
+            a.nodes_in_contact,
+            b.nodes_in_contact
+        );
+    }
+}
+
+fn contact_set(s: &knee_sim::contact::ContactScratch) -> Vec<u32> {
+    let mut v: Vec<u32> = s.contacts().iter().map(|c| c.index).collect();
+    v.sort_unstable();
+    v
+}
+
+#[test]
+fn coherence_and_block_culling_give_the_same_contacts_as_full_passes() {
+    let mut p = Params::default();
+    p.contact.mesh_size = 0.0006;
+    let imp = knee_sim::geometry::Implant::from_params(&p).unwrap();
+    let build = |coh: bool, cull: bool| {
+        let mut c = p.contact.clone();
+        c.coherence = coh;
+        c.block_cull = cull;
+        ContactModel::from_implant(&imp, &c, p.geometry.knot_spacing).unwrap()
+    };
+    let full = build(false, false);
+    let coh = build(true, false);
+    let cull = build(true, true);
+    let (mut a, mut b, mut c) = (full.scratch(), coh.scratch(), cull.scratch());
+    // a dense stretch of the cycle (1e-4 s steps) plus jumps back in time, as an
+    // adaptive integrator's rejected steps make
+    let seq = sequence::gait_like(&full, 4000, 1.1);
+    let mut order: Vec<usize> = (0..600).collect();
+    order.extend([590, 580, 585, 1000, 1001, 1002, 2500, 2499, 2501]);
+    for k in order {
+        let st = &seq[k];
+        let ra = full.evaluate(st, &mut a, &mut NoFriction);
+        let rb = coh.evaluate(st, &mut b, &mut NoFriction);
+        let rc = cull.evaluate(st, &mut c, &mut NoFriction);
+        assert_eq!(contact_set(&a), contact_set(&b), "coherence, sample {k}");
+        assert_eq!(contact_set(&a), contact_set(&c), "block cull, sample {k}");
+        assert!((ra.force - rb.force).norm() <= 1e-9 * ra.force.norm());
+        assert!((ra.force - rc.force).norm() <= 1e-9 * ra.force.norm());
+    }
+    let st = b.stats();
+    println!("coherence: {st:?}");
+    assert!(st.full_passes < st.evaluations / 10, "{st:?}");
+    assert!(st.nodes_tested < a.stats().nodes_tested / 5, "{st:?}");
+}
