@@ -38,13 +38,59 @@ knee_sim:
       dahl:
         sigma0: 10000.0           # 1/m, rest stiffness per unit pressure
     contact:
-      mesh_size: 0.0004           # m, projected spacing of the tibial node grid on XZ
-      relaxation_time: 0.0001     # s, Kelvin–Voigt relaxation time tau
-      youngs_modulus: 463000000.0 # Pa, polyethylene E
-      poisson_ratio: 0.46         # -, polyethylene nu
+      block_cull: false                  # Skip 4×3 blocks of nodes outside the femur's bounding box in full passes
+      coherence: true                    # Test only a band of nodes near the last contact patch
+      coherence_inner: 0.0001            # m, Width of the inner band
+      coherence_outer: 0.001             # m, Width of the outer list
+      detection: height_map              # Penetration computation, `height_map` or `exact`
+      map_angle_max: 2.0943951023931953  # rad, Largest ray angle of the height maps
+      map_angle_min: -1.0471975511965976 # rad, Smallest ray angle of the height maps, from −y toward posterior
+      map_axis_height: 0.025             # m, Height of the maps' flexion axes above each condyle's lowest point
+      map_resolution: 0.0001             # m, Sample spacing of the height maps on the femoral surface
+      map_tolerance: 5e-7                # m, Largest interpolation error of the height maps; where a faceted mesh's creases make it larger, the exact distance is used
+      mesh_size: 0.0004                  # m, projected spacing of the tibial node grid on XZ
+      poisson_ratio: 0.46                # -, polyethylene nu
+      relaxation_time: 0.0001            # s, Kelvin–Voigt relaxation time tau
+      simd: auto                         # Height-map kernel, `auto` or `scalar`
+      youngs_modulus: 463000000.0        # Pa, polyethylene E
     geometry:
-      femur_stl: ""               # path, femoral component STL; empty = built-in implant
-      insert_stl: ""              # path, tibial insert STL; empty = built-in implant
+      femur:
+        anterior_arc: 1.0471975511965976 # rad, How far the distal arc runs anterior of the lowest point
+        condyle_spacing: 0.0421          # m, Medial–lateral distance between the condyles' lowest points
+        condyle_width: 0.028             # m, Total medial–lateral width of one condyle
+        distal_radius: 0.0387            # m, Distal (anterior-distal) sagittal radius
+        edge_radius: 0.005               # m, Radius of the fillets at the condyle edges
+        frontal_radius: 0.06             # m, Frontal (coronal) radius of the articular crest
+        lowest_point_depth: 0.035        # m, Depth of the lowest points below the femur origin
+        lowest_point_x: 0.0              # m, Anterior position of the lowest points in the femur frame
+        posterior_arc_end: 2.792526803190927 # rad, End of the posterior arc, posterior of the lowest point
+        posterior_distal_arc: 1.3089969389957472 # rad, End of the posterior-distal arc, posterior of the lowest point
+        posterior_distal_radius: 0.0273  # m, Posterior-distal sagittal radius
+        posterior_radius: 0.018          # m, Posterior sagittal radius (high flexion)
+        thickness: 0.008                 # m, Shell thickness of the component
+      femur_stl: ""                      # path, femoral component STL; empty = built-in implant
+      flexion_max: 2.45                  # rad, Largest such flexion angle
+      flexion_min: -0.35                 # rad, Smallest flexion angle at which femoral facets are kept if they can face the insert
+      insert:
+        ap_length: 0.0528                # m, Anterior–posterior length of the footprint
+        dwell_height: 0.006              # m, Height of the dwell points above the insert base
+        dwell_spacing: 0.0493            # m, Medial–lateral distance between the dwell points
+        dwell_x: 0.0                     # m, Anterior position of the dwell points
+        eminence_blend: 0.0005           # m, Blend length of the smooth minimum that forms the eminence
+        frontal_radius: 0.15             # m, Frontal radius of each dish
+        max_height: 0.0154               # m, Height cap of the top surface
+        ml_width: 0.0795                 # m, Medial–lateral width of the footprint
+        notch_depth: 0.01                # m, Depth of the posterior notch
+        notch_width: 0.016               # m, Width of the posterior (PCL) notch
+        sagittal_radius: 0.058           # m, Sagittal radius of each dish
+      insert_stl: ""                     # path, tibial insert STL; empty = built-in implant
+      knot_spacing: 0.001                # m, Knot spacing of the B-spline fitted to the insert's bearing surface
+      mesh_tolerance: 1e-6               # m, Chordal tolerance of the built-in implant's meshes
+      smoothing_iterations: 0            # Laplacian smoothing passes over both surfaces (paper §5.3); 0 = off
+      smoothing_lambda: 0.5              # Laplacian smoothing factor λ
+      smoothing_mu: 0.0                  # Taubin's second factor μ (negative; 0 = plain Laplacian)
+      stl_frame: as_is                   # Axis mapping of the STL files: `as_is`, `rotate_y_180`, `mirror_x`
+      stl_units: m                       # Units of the STL files, `m` or `mm`
     ligaments:
       enabled: true               # include ligament forces
       epsilon1: 0.03              # -, toe-region strain eps1 of the Blankevoort law (toe ends at 2·eps1)
@@ -59,6 +105,10 @@ knee_sim:
       tolerance: 0.000005         # -, RKF45 error tolerance on the scaled local error
       min_step: 0.00005           # s, minimum step (accepted and counted below it)
       max_step: 0.001             # s, maximum step
+      position_scale: 0.001       # m, error scale of the femur position (local error tolerance × scale)
+      angle_scale: 0.001          # rad, error scale of the femur angles
+      velocity_scale: 0.01        # m/s, error scale of the femur velocity
+      angular_velocity_scale: 0.1 # rad/s, error scale of the femur angular velocity
     gait:
       body_weight: 75.0           # kg, subject body weight of the built-in profile
       cycle_duration: 1.1         # s, one gait cycle of the built-in profile

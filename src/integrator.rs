@@ -94,6 +94,15 @@ pub struct IntegratorParams {
     pub min_step: f64,
     /// Maximum step [s]. Default 1e-3.
     pub max_step: f64,
+    /// Error scale of the femur position in the simulation [m]: the tolerance is a
+    /// local error per step of `tolerance × position_scale`. Default 1e-3.
+    pub position_scale: f64,
+    /// Error scale of the femur angles [rad]. Default 1e-3.
+    pub angle_scale: f64,
+    /// Error scale of the femur velocity [m/s]. Default 1e-2.
+    pub velocity_scale: f64,
+    /// Error scale of the femur angular velocity [rad/s]. Default 1e-1.
+    pub angular_velocity_scale: f64,
 }
 
 impl Default for IntegratorParams {
@@ -102,6 +111,10 @@ impl Default for IntegratorParams {
             tolerance: 5e-6,
             min_step: 5e-5,
             max_step: 1e-3,
+            position_scale: 1e-3,
+            angle_scale: 1e-3,
+            velocity_scale: 1e-2,
+            angular_velocity_scale: 1e-1,
         }
     }
 }
@@ -111,6 +124,25 @@ impl Section for IntegratorParams {
         check::in_range(&check::key(p, "tolerance"), self.tolerance, 1e-14, 1.0)?;
         check::positive(&check::key(p, "min_step"), self.min_step)?;
         check::positive(&check::key(p, "max_step"), self.max_step)?;
+        check::in_range(
+            &check::key(p, "position_scale"),
+            self.position_scale,
+            1e-9,
+            1.0,
+        )?;
+        check::in_range(&check::key(p, "angle_scale"), self.angle_scale, 1e-9, 1.0)?;
+        check::in_range(
+            &check::key(p, "velocity_scale"),
+            self.velocity_scale,
+            1e-9,
+            100.0,
+        )?;
+        check::in_range(
+            &check::key(p, "angular_velocity_scale"),
+            self.angular_velocity_scale,
+            1e-9,
+            100.0,
+        )?;
         if self.max_step < self.min_step {
             return Err(Error::param(
                 check::key(p, "max_step"),

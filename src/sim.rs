@@ -220,7 +220,12 @@ impl Model {
             ligaments,
             friction: Friction::from_params(&params.friction)?,
             prescribed_flexion: true,
-            scales: ErrorScales::default(),
+            scales: ErrorScales {
+                position: params.integrator.position_scale,
+                angle: params.integrator.angle_scale,
+                velocity: params.integrator.velocity_scale,
+                angular_velocity: params.integrator.angular_velocity_scale,
+            },
         })
     }
 }

@@ -7,6 +7,7 @@ mod gait_source;
 mod geometry;
 mod info;
 mod node;
+mod params;
 mod replay;
 mod simulate;
 mod study;
@@ -93,6 +94,8 @@ pub enum Command {
     Geometry(geometry::GeometryArgs),
     /// Tabulate and plot the friction coefficient μ(speed, pressure) of any friction law.
     Friction(friction::FrictionArgs),
+    /// Print the effective parameters (defaults, files, -p) as a ROS 2 params file.
+    Params(params::ParamsArgs),
     /// Topics, types, counts, rates and duration of an MCAP file, like `ros2 bag info`.
     Info(info::InfoArgs),
 }
@@ -109,6 +112,7 @@ impl Command {
             Command::Geometry(a) => a.run(),
             Command::Friction(a) => a.run(),
             Command::Info(a) => a.run(),
+            Command::Params(a) => a.run(),
         }
     }
 }
