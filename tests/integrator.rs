@@ -42,6 +42,7 @@ fn params(tol: f64, min_step: f64, max_step: f64) -> IntegratorParams {
         tolerance: tol,
         min_step,
         max_step,
+        ..IntegratorParams::default()
     }
 }
 
