@@ -99,9 +99,9 @@ pub struct IntegratorParams {
     pub position_scale: f64,
     /// Error scale of the femur angles [rad]. Default 1e-3.
     pub angle_scale: f64,
-    /// Error scale of the femur velocity [m/s]. Default 1e-2.
+    /// Error scale of the femur velocity [m/s]. Default 0.1.
     pub velocity_scale: f64,
-    /// Error scale of the femur angular velocity [rad/s]. Default 1e-1.
+    /// Error scale of the femur angular velocity [rad/s]. Default 1.
     pub angular_velocity_scale: f64,
 }
 
@@ -113,8 +113,8 @@ impl Default for IntegratorParams {
             max_step: 1e-3,
             position_scale: 1e-3,
             angle_scale: 1e-3,
-            velocity_scale: 1e-2,
-            angular_velocity_scale: 1e-1,
+            velocity_scale: 0.1,
+            angular_velocity_scale: 1.0,
         }
     }
 }

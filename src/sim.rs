@@ -20,7 +20,9 @@
 //! a physical scale ([`ErrorScales`], `integrator.*_scale`): the default 5e-6 with a
 //! position scale of 1e-3 m means a local error of 5 nm per step in X, small against the
 //! tens of µm of contact penetration; angles use 1e-3 rad (5 µrad), velocities
-//! 1e-2 m/s and 1e-1 rad/s.
+//! 0.1 m/s and 1 rad/s (0.5 µm/s and 5 µrad/s per step). Measured on the built-in gait:
+//! velocity scales ten times smaller triple the number of steps and change peak forces
+//! and wear by less than 0.1 %.
 //!
 //! **Wear.** After every accepted step of length h, each node in contact adds
 //! `σ, u_t, |F_μ|` of the step's last stage evaluation (at t + h/2 for Fehlberg's pair:
@@ -161,8 +163,8 @@ impl Default for ErrorScales {
         ErrorScales {
             position: 1e-3,
             angle: 1e-3,
-            velocity: 1e-2,
-            angular_velocity: 1e-1,
+            velocity: 0.1,
+            angular_velocity: 1.0,
         }
     }
 }
@@ -532,6 +534,8 @@ pub struct Simulation {
     pub wear_nodes: Vec<WearNode>,
     /// Size of the last accepted step [s].
     pub last_step: f64,
+    /// Thinnest insert under any node [m] (the divergence bound on penetration).
+    min_thickness: f64,
     integrator: Rkf45,
     consecutive_min_hits: u32,
 }
@@ -554,6 +558,10 @@ impl Simulation {
             state,
             data: Data::default(),
             contact,
+            min_thickness: wear_nodes
+                .iter()
+                .map(|n| n.thickness)
+                .fold(f64::INFINITY, f64::min),
             wear_nodes,
             last_step: 0.0,
             integrator,
@@ -733,12 +741,8 @@ impl Simulation {
                 ),
             });
         }
+        let thickness = self.min_thickness;
         for (i, c) in self.data.condyles.iter().enumerate() {
-            let thickness = self
-                .wear_nodes
-                .iter()
-                .map(|n| n.thickness)
-                .fold(f64::INFINITY, f64::min);
             if c.max_depth > thickness {
                 return Err(Error::Diverged {
                     t: s.t,
