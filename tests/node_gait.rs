@@ -1,89 +1,168 @@
-//! `node --gait ... --record ...` in-process (the CLI's path with the spring-mass TEST
-//! DOUBLE physics instead of the simulation): the node runs from a gait file with no
-//! other ROS software and records every input and output; the recording is read back
-//! by the crate's reader and by an independent one (Python mcap + mcap-ros2-support).
-//! Opens a DDS participant: run inside the loopback-only namespace.
+//! `node --gait ... --record ...`: the node runs from a gait file with no other ROS
+//! software and records every input and output; the recording is read back by the
+//! crate's reader and by an independent one (Python mcap + mcap-ros2-support). In
+//! process with the spring-mass TEST DOUBLE physics (exact figures).
+//! Opens DDS participants: run inside the loopback-only namespace.
 
 mod common;
 
-use std::time::Duration;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use common::*;
+use knee_sim::gait::{Extension, GaitOptions};
 use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
 use knee_sim::msgs::std_msgs::Float64;
-use knee_sim::msgs::{from_cdr, to_cdr, RosMessage};
-use knee_sim::node::bag::{read_bag, McapSink, RecordSink};
-use knee_sim::node::gait_feed::load_gait;
+use knee_sim::node::gait_feed::{gait_topics, read_gait, GaitFeed};
 use knee_sim::node::netns;
+use knee_sim::record::{self, Qos, RawMessage, Reader, RecordOptions, Recorder};
 
-fn write_gait_csv(dir: &std::path::Path) -> std::path::PathBuf {
+const FLEXION: &str = "/knee/flexion_angle";
+const LOAD: &str = "/knee/femur_load";
+
+/// φ(t) = 0.3 + 0.2·sin(πt) [rad] at t = 0, 0.01, …, 0.99 s, load (0, −700, 0) N.
+fn flexion_at(t: f64) -> f64 {
+    0.3 + 0.2 * (std::f64::consts::PI * t).sin()
+}
+
+fn write_gait_csv(dir: &Path) -> PathBuf {
     let mut s = String::from("time,flexion,fx,fy,fz,mx,my,mz\n");
     for i in 0..100 {
         let t = i as f64 * 0.01;
-        s += &format!(
-            "{t},{},0,-700,0,0,0,0\n",
-            0.3 + 0.2 * (std::f64::consts::PI * t).sin()
-        );
+        s += &format!("{t},{},0,-700,0,0,0,0\n", flexion_at(t));
     }
     let p = dir.join("gait.csv");
     std::fs::write(&p, s).unwrap();
     p
 }
 
-#[test]
-fn gait_bag_and_csv_give_the_same_feed() {
-    let dir = std::env::temp_dir().join(format!("knee_sim_gait_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let csv = load_gait(
-        &write_gait_csv(&dir),
-        "/knee/flexion_angle",
-        "/knee/femur_load",
-    )
-    .unwrap();
-    // The same samples as a bag (log time = sample time).
-    let bag = dir.join("gait.mcap");
-    let mut sink = McapSink::create(&bag).unwrap();
-    let q = "- history: 1\n  depth: 10\n";
-    for (t, f) in &csv.flexion {
+/// The CSV's samples as a gait bag on `flexion`/`load`, log time = 1 s + sample time.
+fn write_gait_bag(path: &Path, opts: RecordOptions, flexion: &str, load: &str) {
+    let rec = Recorder::create(path, opts).unwrap();
+    let f = rec.channel::<Float64>(flexion, Qos::ros_default()).unwrap();
+    let l = rec
+        .channel::<WrenchStamped>(load, Qos::ros_default())
+        .unwrap();
+    for i in 0..100 {
+        let t = i as f64 * 0.01;
         let ns = 1_000_000_000 + (t * 1e9).round() as u64;
-        let cdr = to_cdr(&Float64 { data: *f }).unwrap();
-        sink.write(
-            "/knee/flexion_angle",
-            &Float64::type_name(),
-            &Float64::full_definition(),
-            q,
+        rec.write(
+            &f,
             ns,
-            &cdr,
+            &Float64 {
+                data: flexion_at(t),
+            },
         )
         .unwrap();
         let mut w = WrenchStamped::default();
         w.wrench.force.y = -700.0;
-        let cdr = to_cdr(&w).unwrap();
-        sink.write(
-            "/knee/femur_load",
-            &WrenchStamped::type_name(),
-            &WrenchStamped::full_definition(),
-            q,
-            ns,
-            &cdr,
-        )
-        .unwrap();
+        rec.write(&l, ns, &w).unwrap();
     }
-    sink.finish().unwrap();
-    let from_bag = load_gait(&bag, "/knee/flexion_angle", "/knee/femur_load").unwrap();
-    assert_eq!(from_bag.flexion.len(), 100);
-    for (a, b) in from_bag.flexion.iter().zip(&csv.flexion) {
-        assert!((a.0 - b.0).abs() < 1e-9 && a.1 == b.1);
+    rec.close().unwrap();
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("knee_sim_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn gait_bag_and_csv_give_the_same_feed() {
+    let dir = temp_dir("gait_feed");
+    let exact = GaitOptions::exact(Extension::Cyclic);
+    let csv = read_gait(&write_gait_csv(&dir), &exact, FLEXION, LOAD).unwrap();
+    let bag = dir.join("gait.mcap");
+    write_gait_bag(&bag, RecordOptions::default(), FLEXION, LOAD);
+    let from_bag = read_gait(&bag, &exact, FLEXION, LOAD).unwrap();
+
+    // Cyclic: one lap is the 99 samples before the closing one, period 0.99 s.
+    let a = GaitFeed::new(&csv, true);
+    let b = GaitFeed::new(&from_bag, true);
+    assert_eq!(a.samples.len(), 99);
+    assert!((a.period - 0.99).abs() < 1e-9, "period {}", a.period);
+    assert!((b.period - 0.99).abs() < 1e-9, "period {}", b.period);
+    assert_eq!(b.samples.len(), 99);
+    for (i, (x, y)) in a.samples.iter().zip(&b.samples).enumerate() {
+        let t = i as f64 * 0.01;
+        assert!((x.t - t).abs() < 1e-9 && (y.t - t).abs() < 1e-9, "t {i}");
+        assert!((x.flexion - flexion_at(t)).abs() < 1e-12, "csv flexion {i}");
+        assert!((y.flexion - flexion_at(t)).abs() < 1e-12, "bag flexion {i}");
+        assert_eq!(x.force.y, -700.0);
+        assert_eq!(y.force.y, -700.0);
     }
-    assert!(
-        (from_bag.period - 1.0).abs() < 1e-9,
-        "period {}",
-        from_bag.period
+    // Held: every sample, period = span + the sample interval.
+    let held = GaitOptions::exact(Extension::Hold);
+    let h = GaitFeed::new(&read_gait(&bag, &held, FLEXION, LOAD).unwrap(), true);
+    assert_eq!(h.samples.len(), 100);
+    assert!((h.period - 1.0).abs() < 1e-9, "period {}", h.period);
+
+    // A bag recorded under another namespace: its only topic of each type is used.
+    let other = dir.join("left.mcap");
+    write_gait_bag(
+        &other,
+        RecordOptions::default(),
+        "/left/knee/flexion_angle",
+        "/left/knee/femur_load",
     );
-    assert_eq!(from_bag.load[5].1.y, -700.0);
-    // Topics absent under the asked names are found by type.
-    let by_type = load_gait(&bag, "/other/flexion", "/other/load").unwrap();
-    assert_eq!(by_type.flexion.len(), 100);
+    assert_eq!(
+        gait_topics(&other, FLEXION, LOAD).unwrap(),
+        (
+            "/left/knee/flexion_angle".to_string(),
+            "/left/knee/femur_load".to_string()
+        )
+    );
+    let by_type = GaitFeed::new(&read_gait(&other, &exact, FLEXION, LOAD).unwrap(), true);
+    assert_eq!(by_type.samples, b.samples);
+    // The asked topics win when present; a rosbag2 folder reads like a file.
+    let folder = dir.join("gait_bag");
+    write_gait_bag(
+        &folder,
+        RecordOptions::default().bag_dir(true),
+        FLEXION,
+        LOAD,
+    );
+    assert_eq!(
+        gait_topics(&folder, FLEXION, LOAD).unwrap(),
+        (FLEXION.to_string(), LOAD.to_string())
+    );
+    let from_folder = GaitFeed::new(&read_gait(&folder, &exact, FLEXION, LOAD).unwrap(), true);
+    assert_eq!(from_folder.samples, b.samples);
+    // Not a bag, or a bag without gait inputs: the errors say so.
+    let not_mcap = dir.join("text.mcap");
+    std::fs::copy(dir.join("gait.csv"), &not_mcap).unwrap();
+    let e = read_gait(&not_mcap, &exact, FLEXION, LOAD)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not an MCAP file"), "{e}");
+    let poses = dir.join("poses.mcap");
+    let rec = Recorder::create(&poses, RecordOptions::default()).unwrap();
+    let ch = rec
+        .channel::<PoseStamped>("/knee/femur_pose", Qos::ros_default())
+        .unwrap();
+    rec.write(&ch, 1, &PoseStamped::default()).unwrap();
+    rec.close().unwrap();
+    let e = read_gait(&poses, &exact, FLEXION, LOAD)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("holds 0 messages on /knee/flexion_angle"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn messages(path: &Path) -> Vec<RawMessage> {
+    Reader::open(path)
+        .unwrap()
+        .collect::<knee_sim::Result<Vec<_>>>()
+        .unwrap()
+}
+
+fn check_with_python(out: &Path) -> Option<serde_json::Value> {
+    let py = python_with("mcap_ros2")?;
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/node_check_mcap.py");
+    let o = Command::new(&py).arg(script).arg(out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    Some(serde_json::from_slice(&o.stdout).unwrap())
 }
 
 #[test]
@@ -91,67 +170,79 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
     if !netns::test_guard("node_runs_from_a_gait_and_records_a_readable_mcap") {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("knee_sim_node_gait_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("node_gait");
     let out = dir.join("out.mcap");
     let mut cfg = config(64, &[]);
-    cfg.gait = Some(
-        load_gait(
-            &write_gait_csv(&dir),
-            "/knee/flexion_angle",
-            "/knee/femur_load",
-        )
-        .unwrap(),
-    );
-    cfg.record = Some(Box::new(McapSink::create(&out).unwrap()));
+    let exact = GaitOptions::exact(Extension::Cyclic);
+    cfg.gait = Some(read_gait(&write_gait_csv(&dir), &exact, FLEXION, LOAD).unwrap());
+    cfg.record = Some(Recorder::create(&out, RecordOptions::default()).unwrap());
     cfg.duration = Some(2.5);
     let summary = knee_sim::node::run(cfg, Box::new(MockPhysics::new())).expect("node run");
     assert!(summary.sim_time > 2.0, "{summary:?}");
 
-    let msgs = read_bag(&out).unwrap();
-    let count = |topic: &str| msgs.iter().filter(|m| m.topic == topic).count();
+    let msgs = messages(&out);
+    let count = |topic: &str| msgs.iter().filter(|m| m.topic() == topic).count();
     // 2.5 s of node clock; the physics starts at the first gait sample.
     let poses = count("/knee/femur_pose");
     assert!((400..=510).contains(&poses), "poses {poses}");
     assert_eq!(count("/tf"), poses);
     let contacts = count("/knee/contact");
     assert!((100..=128).contains(&contacts), "contacts {contacts}");
-    assert!(count("/knee/flexion_angle") >= 240, "inputs recorded");
-    assert!(count("/knee/femur_load") >= 240);
+    // 100 Hz inputs for 2.5 s, laps of 99 samples every 0.99 s.
+    assert!(count(FLEXION) >= 240, "inputs recorded");
+    assert!(count(LOAD) >= 240);
     assert_eq!(count("/knee/surfaces"), 1);
     assert!(count("/knee/wear") >= 2);
     assert!(count("/diagnostics") >= 2);
+    // Every message has its log time; the outputs' publish time is their stamp.
+    let last_msg = msgs
+        .iter()
+        .rev()
+        .find(|m| m.topic() == "/knee/femur_pose")
+        .unwrap();
     // The femur settles at y0 + Fy/k under the gait's -700 N.
-    let last: PoseStamped = from_cdr(
-        &msgs
-            .iter()
-            .rev()
-            .find(|m| m.topic == "/knee/femur_pose")
-            .unwrap()
-            .data,
-    )
-    .unwrap();
+    let last: PoseStamped = last_msg.decode().unwrap();
     assert!(
         (last.pose.position.y - (0.02 - 700.0 / 1e6)).abs() < 1e-5,
         "{:?}",
         last.pose.position
     );
     assert_eq!(last.header.frame_id, "tibia");
+    assert_eq!(last_msg.log_time as i64, last.header.stamp.as_nanos());
+    assert_eq!(last_msg.publish_time, last_msg.log_time);
     assert_eq!(summary.published["/knee/femur_pose"] as usize, poses);
+    // Flexion values of the first lap, in order (the feeder starts at sample 0).
+    let flex: Vec<f64> = msgs
+        .iter()
+        .filter(|m| m.topic() == FLEXION)
+        .map(|m| m.decode::<Float64>().unwrap().data)
+        .collect();
+    for (i, v) in flex.iter().take(99).enumerate() {
+        assert!(
+            (v - flexion_at(i as f64 * 0.01)).abs() < 1e-12,
+            "flexion {i}"
+        );
+    }
+    assert!((flex[99] - flexion_at(0.0)).abs() < 1e-12, "second lap");
+    // The file as rosbag2 writes it: zstd chunks, QoS of each publisher.
+    let info = record::info(&out).unwrap();
+    assert_eq!(info.compression, ["zstd"]);
+    assert_eq!(info.profile, "ros2");
+    let qos = |topic: &str| {
+        let t = info.topics.iter().find(|t| t.name == topic).unwrap();
+        Qos::parse_offered(&t.offered_qos_profiles).unwrap()
+    };
+    assert_eq!(qos("/knee/femur_pose"), Qos::ros_default());
+    assert_eq!(qos(FLEXION), Qos::ros_default());
+    assert_eq!(
+        qos("/knee/surfaces"),
+        Qos::ros_default().transient_local().keep_last(1)
+    );
 
     // Independent reader.
-    let Some(py) = python_with("mcap_ros2") else {
+    let Some(v) = check_with_python(&out) else {
         return;
     };
-    let script = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/python/node_check_mcap.py");
-    let o = std::process::Command::new(&py)
-        .arg(script)
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["_profile"], "ros2");
     let pose = &v["/knee/femur_pose"];
     assert_eq!(pose["count"].as_u64().unwrap() as usize, poses);
@@ -174,5 +265,4 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
     );
     assert!((v["/knee/flexion_angle"]["first_data"].as_f64().unwrap() - 0.3).abs() < 1e-12);
     let _ = std::fs::remove_dir_all(&dir);
-    let _ = Duration::ZERO;
 }

@@ -13,16 +13,25 @@ use common::*;
 use knee_sim::msgs::builtin_interfaces::Time;
 use knee_sim::msgs::geometry_msgs::PoseStamped;
 use knee_sim::msgs::std_msgs::Header;
-use knee_sim::msgs::{to_cdr, RosMessage};
-use knee_sim::node::bag::{McapSink, RecordSink};
 use knee_sim::node::netns;
 use knee_sim::node::replay::{replay, ReplayOptions};
+use knee_sim::record::{Qos, RecordOptions, Recorder};
 
 const T0: u64 = 1_700_000_000_000_000_000;
 
 fn write_bag(path: &std::path::Path) {
-    let mut sink = McapSink::create(path).unwrap();
-    let q = "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n";
+    let rec = Recorder::create(path, RecordOptions::default()).unwrap();
+    let pose = rec
+        .channel::<PoseStamped>("/knee/femur_pose", Qos::ros_default())
+        .unwrap();
+    let raw = rec
+        .raw_channel(
+            "/custom/raw",
+            "foo_msgs/msg/Bar",
+            "uint32 n\nstring s\n",
+            Qos::ros_default(),
+        )
+        .unwrap();
     for i in 0..100u64 {
         let ns = T0 + i * 10_000_000;
         let mut p = PoseStamped {
@@ -30,15 +39,7 @@ fn write_bag(path: &std::path::Path) {
             ..Default::default()
         };
         p.pose.position.x = i as f64 * 1e-3;
-        sink.write(
-            "/knee/femur_pose",
-            &PoseStamped::type_name(),
-            &PoseStamped::full_definition(),
-            q,
-            ns,
-            &to_cdr(&p).unwrap(),
-        )
-        .unwrap();
+        assert!(rec.write(&pose, ns, &p).unwrap());
         if i % 10 == 0 {
             // A type knee_sim has no struct for: uint32 n, string s (CDR by hand).
             let s = format!("bar {i}");
@@ -47,18 +48,10 @@ fn write_bag(path: &std::path::Path) {
             cdr.extend_from_slice(&((s.len() + 1) as u32).to_le_bytes());
             cdr.extend_from_slice(s.as_bytes());
             cdr.push(0);
-            sink.write(
-                "/custom/raw",
-                "foo_msgs/msg/Bar",
-                "uint32 n\nstring s\n",
-                q,
-                ns,
-                &cdr,
-            )
-            .unwrap();
+            assert!(rec.write_raw(&raw, ns, ns, cdr).unwrap());
         }
     }
-    sink.finish().unwrap();
+    rec.close().unwrap();
 }
 
 #[test]

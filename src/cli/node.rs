@@ -6,11 +6,12 @@ use std::sync::Arc;
 
 use anyhow::Context as _;
 use clap::Args;
-use knee_sim::node::bag::McapSink;
+use knee_sim::gait::GaitOptions;
 use knee_sim::node::physics::NodePhysics;
 use knee_sim::node::ros_args::{self, RosArgs};
 use knee_sim::node::runtime::topics;
 use knee_sim::node::{gait_feed, NodeConfig, NodeError};
+use knee_sim::record::{RecordOptions, Recorder};
 use knee_sim::Params;
 
 use super::{ParamArgs, UsageError};
@@ -19,17 +20,23 @@ use super::{ParamArgs, UsageError};
 pub struct NodeArgs {
     #[command(flatten)]
     pub params: ParamArgs,
-    /// Feed flexion and load from a gait bag (MCAP: Float64 flexion, WrenchStamped load)
-    /// or gait CSV (time, flexion, fx fy fz, mx my mz) at their recorded timing, instead
-    /// of subscribing to them; the gait repeats.
-    #[arg(long, value_name = "BAG")]
+    /// Feed flexion and load from a gait bag (.mcap or rosbag2 folder: Float64 flexion,
+    /// WrenchStamped load) or gait CSV (time, flexion, fx fy fz, mx my mz) at their
+    /// sample times, instead of subscribing to them; the gait repeats. Read with the
+    /// gait.* parameters (cyclic, smoothing_cutoff).
+    #[arg(long, value_name = "BAG|CSV")]
     pub gait: Option<PathBuf>,
     /// Play the --gait once instead of repeating it.
     #[arg(long)]
     pub gait_once: bool,
-    /// Record every input and output topic to this MCAP file (rosbag2 layout).
+    /// Record every input and output topic to this MCAP file as rosbag2 writes it (zstd
+    /// chunks, QoS metadata; the record.* parameters), or rosbag2 folder with --bag-dir.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
+    /// With --record: write a rosbag2 folder (metadata.yaml + NAME_0.mcap) instead of
+    /// one .mcap file.
+    #[arg(long, requires = "record")]
+    pub bag_dir: bool,
     /// Stop after this many seconds of node-clock time.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
@@ -43,9 +50,7 @@ pub struct NodeArgs {
     pub ros_args: Option<Vec<String>>,
 }
 
-/// The physics behind the node. The real-time NodePhysics of the simulation is wired
-/// here when it lands; until then the node cannot run outside the tests (which use a
-/// test double).
+/// The physics behind the node: the simulation's real-time NodePhysics.
 fn physics_for(params: &Params) -> anyhow::Result<Box<dyn NodePhysics>> {
     Ok(Box::new(knee_sim::node::sim_physics::SimPhysics::new(
         params,
@@ -139,14 +144,19 @@ impl NodeArgs {
             .map_err(UsageError)?;
         let physics = physics_for(&params)?;
         if let Some(g) = &self.gait {
-            config.gait = Some(gait_feed::load_gait(
+            if !g.exists() {
+                return Err(UsageError(format!("--gait {}: no such file", g.display())).into());
+            }
+            config.gait = Some(gait_feed::read_gait(
                 g,
+                &GaitOptions::from_params(&params.gait),
                 &names.topic(topics::FLEXION),
                 &names.topic(topics::LOAD),
             )?);
         }
         if let Some(r) = &self.record {
-            config.record = Some(Box::new(McapSink::create(r)?));
+            let opts = RecordOptions::from(&params.record).bag_dir(self.bag_dir);
+            config.record = Some(Recorder::create(r, opts)?);
         }
         config.stop = stop_on_signals();
         let summary = match knee_sim::node::run(config, physics) {

@@ -1,188 +1,180 @@
-//! Inputs for `node --gait FILE`: the flexion and load samples of a gait bag (MCAP) or
-//! gait CSV, fed into the node at their recorded timing so that it runs with no other
-//! ROS software. Kept small and separate so it can be swapped for the gait module's
-//! reader.
+//! Inputs for `node --gait FILE`: a [`Gait`] — a gait CSV read by [`Gait::read_csv`], a
+//! gait bag read by [`gait_bag::read_gait`] — fed into the node at its sample times,
+//! so that the node runs with no other ROS software.
 //!
-//! * Bag: `std_msgs/msg/Float64` flexion [rad] and `geometry_msgs/msg/WrenchStamped`
-//!   load [N, N·m, frame `tibia`] on the node's input topics (or, when those topics are
-//!   absent, on the bag's only topic of each type). Times are the recorded log times.
-//! * CSV (INTERFACE.md): header row, columns `time` [s], `flexion` [rad],
-//!   `fx fy fz` [N], `mx my mz` [N·m].
+//! * Bag (`.mcap` or rosbag2 folder): `std_msgs/msg/Float64` flexion [rad] and
+//!   `geometry_msgs/msg/WrenchStamped` load [N, N·m, frame `tibia`] on the node's input
+//!   topics, or, when a bag has no such topic, on its only topic of that type (a bag
+//!   recorded under another namespace). See [`gait_topics`].
+//! * CSV (INTERFACE.md): header row, columns `time` [s], `flexion` [rad], `fx fy fz`
+//!   [N], `mx my mz` [N·m].
 //!
-//! Times are made relative to the first sample. The gait repeats with the period
-//! `last − first + median sample interval`.
+//! [`GaitFeed`] is what the feeder publishes: one message of each input per gait
+//! sample, at the sample's time relative to the first sample, with the gait's values
+//! there ([`Gait::at`]: the flexion spline, smoothed if `gait.smoothing_cutoff` asks
+//! for it, and the sampled load).
 
 use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::bag::read_bag;
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::gait::{Gait, GaitOptions};
 use crate::msgs::geometry_msgs::WrenchStamped;
 use crate::msgs::std_msgs::Float64;
-use crate::msgs::{from_cdr, RosMessage};
+use crate::msgs::{split_type_name, RosMessage};
+use crate::record::{self, gait_bag};
 
-/// Gait samples, times relative to the first sample [s].
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct GaitFeed {
-    /// `(t [s], flexion [rad])`.
-    pub flexion: Vec<(f64, f64)>,
-    /// `(t [s], force [N], moment [N·m])`, frame `tibia`.
-    pub load: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
-    /// Repeat period [s].
-    pub period: f64,
-}
-
-fn gait_err(path: &Path, row: usize, column: &str, message: impl Into<String>) -> Error {
-    Error::Gait {
-        path: path.display().to_string(),
-        row,
-        column: column.to_string(),
-        message: message.into(),
-    }
-}
-
-/// Read a gait bag or CSV (by extension `.csv`).
-pub fn load_gait(path: &Path, flexion_topic: &str, load_topic: &str) -> Result<GaitFeed> {
-    let mut feed = if path
+/// Read a gait CSV (extension `.csv`) or gait bag (anything else: `.mcap` file or
+/// rosbag2 folder) whose inputs are on `flexion_topic` and `load_topic` (see
+/// [`gait_topics`]).
+pub fn read_gait(
+    path: &Path,
+    opts: &GaitOptions,
+    flexion_topic: &str,
+    load_topic: &str,
+) -> Result<Gait> {
+    if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
     {
-        load_csv(path)?
-    } else {
-        load_bag(path, flexion_topic, load_topic)?
-    };
-    finish(path, &mut feed)?;
-    Ok(feed)
+        return Gait::read_csv(path, opts);
+    }
+    let (flexion, load) = gait_topics(path, flexion_topic, load_topic)?;
+    gait_bag::read_gait(path, &flexion, &load, opts)
 }
 
-fn load_bag(path: &Path, flexion_topic: &str, load_topic: &str) -> Result<GaitFeed> {
-    let msgs = read_bag(path)?;
-    let pick = |wanted: &str, ty: &str| -> Option<String> {
-        if msgs.iter().any(|m| m.topic == wanted && m.type_name == ty) {
-            return Some(wanted.to_string());
-        }
-        let mut topics: Vec<&str> = msgs
+/// The topics of a bag to read the gait inputs from: `flexion_topic` when the bag has
+/// it as `std_msgs/msg/Float64`, otherwise the bag's only Float64 topic if it has
+/// exactly one (else `flexion_topic`, which [`gait_bag::read_gait`] then reports as
+/// empty); likewise `load_topic` with `geometry_msgs/msg/WrenchStamped`.
+pub fn gait_topics(path: &Path, flexion_topic: &str, load_topic: &str) -> Result<(String, String)> {
+    let topics = record::info(path)?.topics;
+    let pick = |wanted: &str, package: &str, name: &str| -> String {
+        let of_type: Vec<&str> = topics
             .iter()
-            .filter(|m| m.type_name == ty)
-            .map(|m| m.topic.as_str())
+            .filter(|t| split_type_name(&t.type_name) == Some((package, name)))
+            .map(|t| t.name.as_str())
             .collect();
-        topics.sort();
-        topics.dedup();
-        (topics.len() == 1).then(|| topics[0].to_string())
+        match of_type.as_slice() {
+            _ if of_type.contains(&wanted) => wanted.to_string(),
+            [only] => only.to_string(),
+            _ => wanted.to_string(),
+        }
     };
-    let ft = pick(flexion_topic, &Float64::type_name()).ok_or_else(|| {
-        gait_err(
-            path,
-            0,
-            flexion_topic,
-            "no std_msgs/msg/Float64 flexion topic in the bag",
-        )
-    })?;
-    let lt = pick(load_topic, &WrenchStamped::type_name()).ok_or_else(|| {
-        gait_err(
-            path,
-            0,
-            load_topic,
-            "no geometry_msgs/msg/WrenchStamped load topic in the bag",
-        )
-    })?;
-    let mut feed = GaitFeed::default();
-    for (i, m) in msgs.iter().enumerate() {
-        let t = m.log_time_ns as f64 * 1e-9;
-        if m.topic == ft {
-            let v: Float64 =
-                from_cdr(&m.data).map_err(|e| gait_err(path, i + 1, &ft, format!("{e}")))?;
-            feed.flexion.push((t, v.data));
-        } else if m.topic == lt {
-            let w: WrenchStamped =
-                from_cdr(&m.data).map_err(|e| gait_err(path, i + 1, &lt, format!("{e}")))?;
-            let f = w.wrench.force;
-            let q = w.wrench.torque;
-            feed.load
-                .push((t, Vector3::new(f.x, f.y, f.z), Vector3::new(q.x, q.y, q.z)));
-        }
-    }
-    Ok(feed)
+    Ok((
+        pick(flexion_topic, Float64::PACKAGE, Float64::NAME),
+        pick(load_topic, WrenchStamped::PACKAGE, WrenchStamped::NAME),
+    ))
 }
 
-fn load_csv(path: &Path) -> Result<GaitFeed> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| gait_err(path, 1, "", "empty file"))?
-        .split(',')
-        .map(|s| s.trim().to_ascii_lowercase())
-        .collect();
-    let cols = ["time", "flexion", "fx", "fy", "fz", "mx", "my", "mz"];
-    let idx: Vec<usize> = cols
-        .iter()
-        .map(|c| {
-            header.iter().position(|h| h == c).ok_or_else(|| {
-                gait_err(
-                    path,
-                    1,
-                    c,
-                    format!("missing column (header must name {})", cols.join(", ")),
-                )
+/// The inputs at one gait sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedSample {
+    /// Time from the first sample [s].
+    pub t: f64,
+    /// Flexion φ [rad].
+    pub flexion: f64,
+    /// Force on the femur [N], frame `tibia`.
+    pub force: Vector3<f64>,
+    /// Moment on the femur about its origin [N·m], frame `tibia`.
+    pub moment: Vector3<f64>,
+}
+
+/// One lap of the inputs the gait feeder publishes, and how laps follow each other.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitFeed {
+    /// The samples of one lap, times from 0.
+    pub samples: Vec<FeedSample>,
+    /// Time from the start of one lap to the start of the next [s].
+    pub period: f64,
+    /// Repeat the lap.
+    pub looped: bool,
+}
+
+impl GaitFeed {
+    /// The feed of `gait`, repeated or played once.
+    ///
+    /// A cyclic gait's last sample closes the cycle (it is the first one again): a lap
+    /// lasts the gait's period `tₙ₋₁ − t₀` and, when repeated, leaves the closing sample
+    /// out (the next lap's first sample takes its place). A held (non-cyclic) gait
+    /// repeats all its samples with the period `tₙ₋₁ − t₀ + median(tᵢ₊₁ − tᵢ)`.
+    pub fn new(gait: &Gait, looped: bool) -> GaitFeed {
+        let time = &gait.samples().time;
+        let t0 = gait.start_time();
+        let (period, n) = match gait.period() {
+            Some(p) => (p, if looped { time.len() - 1 } else { time.len() }),
+            None => {
+                let mut dt: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+                dt.sort_by(f64::total_cmp);
+                (gait.end_time() - t0 + dt[dt.len() / 2], time.len())
+            }
+        };
+        let samples = time[..n]
+            .iter()
+            .map(|&t| {
+                let g = gait.at(t);
+                FeedSample {
+                    t: t - t0,
+                    flexion: g.flexion,
+                    force: g.force,
+                    moment: g.moment,
+                }
             })
-        })
-        .collect::<Result<_>>()?;
-    let mut feed = GaitFeed::default();
-    for (n, line) in lines.enumerate() {
-        let row = n + 2;
-        if line.trim().is_empty() {
-            continue;
+            .collect();
+        GaitFeed {
+            samples,
+            period,
+            looped,
         }
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        let mut v = [0.0; 8];
-        for (k, &i) in idx.iter().enumerate() {
-            let cell = cells
-                .get(i)
-                .ok_or_else(|| gait_err(path, row, cols[k], "missing value"))?;
-            v[k] = cell
-                .parse::<f64>()
-                .map_err(|_| gait_err(path, row, cols[k], format!("`{cell}` is not a number")))?;
-        }
-        feed.flexion.push((v[0], v[1]));
-        feed.load.push((
-            v[0],
-            Vector3::new(v[2], v[3], v[4]),
-            Vector3::new(v[5], v[6], v[7]),
-        ));
     }
-    Ok(feed)
 }
 
-fn finish(path: &Path, feed: &mut GaitFeed) -> Result<()> {
-    if feed.flexion.len() < 2 || feed.load.len() < 2 {
-        return Err(gait_err(
-            path,
-            0,
-            "",
-            "needs at least two flexion and two load samples",
-        ));
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::{Extension, GaitSamples};
+
+    fn gait(extension: Extension) -> Gait {
+        // t = 1.0, 1.1, 1.3, 1.4, 1.5 s; the last flexion repeats the first.
+        let s = GaitSamples {
+            time: vec![1.0, 1.1, 1.3, 1.4, 1.5],
+            flexion: vec![0.2, 0.5, 0.9, 0.4, 0.2],
+            load: (0..5)
+                .map(|i| [0.0, -100.0 * i as f64, 0.0, 1.0, 0.0, 0.0])
+                .collect(),
+        };
+        Gait::from_samples(s, &GaitOptions::exact(extension), "test").unwrap()
     }
-    let t0 = feed.flexion[0].0.min(feed.load[0].0);
-    for s in &mut feed.flexion {
-        s.0 -= t0;
+
+    #[test]
+    fn cyclic_gait_repeats_without_its_closing_sample() {
+        let f = GaitFeed::new(&gait(Extension::Cyclic), true);
+        assert!((f.period - 0.5).abs() < 1e-12);
+        let t: Vec<f64> = f.samples.iter().map(|s| s.t).collect();
+        let want = [0.0, 0.1, 0.3, 0.4];
+        assert_eq!(t.len(), 4);
+        for (a, b) in t.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{t:?}");
+        }
+        // The spline interpolates: the sample values themselves.
+        for (s, phi) in f.samples.iter().zip([0.2, 0.5, 0.9, 0.4]) {
+            assert!((s.flexion - phi).abs() < 1e-12);
+        }
+        assert_eq!(f.samples[3].force, Vector3::new(0.0, -300.0, 0.0));
+        assert_eq!(f.samples[3].moment, Vector3::new(1.0, 0.0, 0.0));
+        // Played once: the closing sample too.
+        let once = GaitFeed::new(&gait(Extension::Cyclic), false);
+        assert_eq!(once.samples.len(), 5);
+        assert!(!once.looped);
     }
-    for s in &mut feed.load {
-        s.0 -= t0;
+
+    #[test]
+    fn held_gait_repeats_after_a_median_interval() {
+        let f = GaitFeed::new(&gait(Extension::Hold), true);
+        // intervals 0.1, 0.2, 0.1, 0.1: median 0.1
+        assert!((f.period - 0.6).abs() < 1e-12, "{}", f.period);
+        assert_eq!(f.samples.len(), 5);
+        assert!((f.samples[4].t - 0.5).abs() < 1e-12);
     }
-    let last = feed
-        .flexion
-        .last()
-        .map(|s| s.0)
-        .unwrap_or(0.0)
-        .max(feed.load.last().map(|s| s.0).unwrap_or(0.0));
-    let mut dts: Vec<f64> = feed.flexion.windows(2).map(|w| w[1].0 - w[0].0).collect();
-    dts.sort_by(f64::total_cmp);
-    let dt = dts[dts.len() / 2];
-    if dt.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return Err(gait_err(path, 0, "time", "times must increase"));
-    }
-    feed.period = last + dt;
-    Ok(())
 }

@@ -8,13 +8,16 @@
 //! * [`input`] — validation and C² interpolation of the inputs.
 //! * [`ros_args`] — the `--ros-args` block, name resolution and remapping.
 //! * [`netns`] — the loopback-only guard every DDS test calls first.
-//! * [`bag`], [`gait_feed`] — small, swappable MCAP/gait access for the node.
+//! * [`gait_feed`] — `--gait`: a [`crate::gait::Gait`] from a CSV or gait bag, fed as
+//!   input messages at its sample times.
+//!
+//! Recording (`--record`) is [`crate::record::Recorder`]; replay reads with
+//! [`crate::record::Reader`].
 //!
 //! Topics, types, units and frames are those of INTERFACE.md; QoS is the ROS 2 default
 //! (reliable, volatile, keep-last 10) unless a topic says otherwise (wear map and
 //! surfaces: transient-local, keep-last 1; `/clock`: see [`ros_types`]).
 
-pub mod bag;
 pub mod clock;
 pub mod gait_feed;
 pub mod input;

@@ -23,15 +23,16 @@ use ros2_client::dds::rustdds::{
     self, bytes::Bytes, no_key, DomainParticipantBuilder, QosPolicies, RepresentationIdentifier,
     Timestamp, TopicKind,
 };
+use ros2_client::qos::QosProfile;
 use ros2_client::{Context, Name, NodeName, NodeOptions};
 
-use super::bag::{read_bag, BagMessage};
 use super::netns;
 use super::ros_args::Names;
 use super::ros_types::{self, type_name};
 use super::runtime::NodeError;
 use crate::msgs::builtin_interfaces::Time;
 use crate::msgs::rosgraph_msgs::Clock;
+use crate::record::{History, Qos, RawMessage, Reader};
 
 /// What to replay and how.
 #[derive(Debug, Clone)]
@@ -132,6 +133,20 @@ struct RawWriter {
     name: String,
 }
 
+/// The QoS to replay a recorded channel with: its `offered_qos_profiles` (the first
+/// profile; integer or string enums), keep-last at least 10 deep. Missing or
+/// unreadable metadata gives the ROS default.
+pub fn replay_qos(offered_qos_profiles: Option<&str>) -> QosProfile {
+    let q = offered_qos_profiles
+        .and_then(Qos::parse_offered)
+        .unwrap_or_default();
+    let history = match q.history {
+        History::KeepLast(depth) => History::KeepLast(depth.max(10)),
+        History::KeepAll => History::KeepAll,
+    };
+    ros_types::profile(Qos { history, ..q })
+}
+
 /// DDS type name of a ROS type `pkg/msg/Name` (or `pkg/Name`).
 pub fn dds_type(ros_type: &str) -> Option<String> {
     let (pkg, name) = crate::msgs::split_type_name(ros_type)?;
@@ -147,11 +162,15 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             opts.rate
         )));
     }
-    let all = read_bag(path)?;
-    let msgs: Vec<&BagMessage> = all
-        .iter()
-        .filter(|m| opts.topics.is_empty() || opts.topics.contains(&m.topic))
-        .collect();
+    let mut msgs: Vec<RawMessage> = Vec::new();
+    for m in Reader::open(path)? {
+        let m = m?;
+        if opts.topics.is_empty() || opts.topics.iter().any(|t| t == m.topic()) {
+            msgs.push(m);
+        }
+    }
+    // In log-time order (stable: file order for equal times).
+    msgs.sort_by_key(|m| m.log_time);
     if msgs.is_empty() {
         return Err(NodeError::Config(format!(
             "{}: no message to replay{}",
@@ -191,17 +210,27 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
     // One writer per topic, with the bag's QoS.
     let mut writers: HashMap<&str, RawWriter> = HashMap::new();
     for m in &msgs {
-        if writers.contains_key(m.topic.as_str()) {
+        if writers.contains_key(m.topic()) {
             continue;
         }
-        let out = names.topic(&m.topic);
-        let ty = dds_type(&m.type_name).ok_or_else(|| {
+        let out = names.topic(m.topic());
+        if m.channel.message_encoding != "cdr" {
+            return Err(NodeError::Config(format!(
+                "{}: topic {}: message encoding `{}` (only cdr is replayed)",
+                path.display(),
+                m.topic(),
+                m.channel.message_encoding
+            )));
+        }
+        let ty = dds_type(m.type_name()).ok_or_else(|| {
             NodeError::Config(format!(
                 "topic {}: type `{}` is not pkg/msg/Name",
-                m.topic, m.type_name
+                m.topic(),
+                m.type_name()
             ))
         })?;
-        let qos: QosPolicies = (&ros_types::qos_from_bag_yaml(m.qos_yaml.as_deref())).into();
+        let recorded = m.channel.metadata.get("offered_qos_profiles");
+        let qos: QosPolicies = (&replay_qos(recorded.map(String::as_str))).into();
         let dds_name = Name::parse(&out)
             .map_err(|e| NodeError::Config(format!("topic {out}: {e}")))?
             .to_dds_name("rt", &NodeName::new("/", "x").unwrap(), "");
@@ -215,7 +244,7 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             .create_datawriter_no_key::<RawBody, RawAdapter<false>>(&topic, Some(qos.clone()))
             .map_err(|e| NodeError::Dds(format!("writer {out}: {e:?}")))?;
         writers.insert(
-            m.topic.as_str(),
+            m.topic(),
             RawWriter {
                 le,
                 be: None,
@@ -250,8 +279,8 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
         let _ = futures::executor::block_on(spinner.spin());
     });
 
-    let first = msgs[0].log_time_ns as i64 + (opts.start_offset * 1e9) as i64;
-    let last = msgs[msgs.len() - 1].log_time_ns as i64;
+    let first = msgs[0].log_time as i64 + (opts.start_offset * 1e9) as i64;
+    let last = msgs[msgs.len() - 1].log_time as i64;
     let mut summary = ReplaySummary::default();
     let sleep_until = |at: Instant, stop: &AtomicBool| {
         while !stop.load(Ordering::SeqCst) {
@@ -289,10 +318,10 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
                 }
             };
         publish_clock(start, &mut next_clock, &mut summary);
-        for m in msgs.iter().filter(|m| m.log_time_ns as i64 >= first) {
+        for m in msgs.iter().filter(|m| m.log_time as i64 >= first) {
             let due = start
                 + Duration::from_secs_f64(
-                    ((m.log_time_ns as i64 - first) as f64 * 1e-9 / opts.rate).max(0.0),
+                    ((m.log_time as i64 - first) as f64 * 1e-9 / opts.rate).max(0.0),
                 );
             // Publish the clock on time while waiting for the message.
             loop {
@@ -308,7 +337,7 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
                 publish_clock(Instant::now(), &mut next_clock, &mut summary);
             }
             publish_clock(Instant::now(), &mut next_clock, &mut summary);
-            let w = writers.get_mut(m.topic.as_str()).expect("writer per topic");
+            let w = writers.get_mut(m.topic()).expect("writer per topic");
             let ok = forward(w, &m.data);
             if ok {
                 *summary.published.entry(w.name.clone()).or_insert(0) += 1;
@@ -359,6 +388,28 @@ fn forward(w: &mut RawWriter, payload: &[u8]) -> bool {
 
 #[cfg(test)]
 mod tests {
+    use ros2_client::qos::{Durability, History, Reliability};
+
+    #[test]
+    fn replay_qos_is_the_recorded_one_at_least_ten_deep() {
+        let latched = super::Qos::ros_default().transient_local().keep_last(1);
+        let q = super::replay_qos(Some(&latched.offered_qos_profiles()));
+        assert_eq!(q.durability, Durability::TransientLocal);
+        assert!(matches!(q.reliability, Reliability::Reliable { .. }));
+        assert_eq!(q.history, History::KeepLast { depth: 10 });
+        // Jazzy writes strings.
+        let jazzy = "- history: keep_last\n  depth: 50\n  reliability: best_effort\n  durability: volatile\n";
+        let q = super::replay_qos(Some(jazzy));
+        assert_eq!(q.reliability, Reliability::BestEffort);
+        assert_eq!(q.durability, Durability::Volatile);
+        assert_eq!(q.history, History::KeepLast { depth: 50 });
+        assert_eq!(super::replay_qos(None), super::ros_types::ros_default());
+        assert_eq!(
+            super::replay_qos(Some("not: [yaml")),
+            super::ros_types::ros_default()
+        );
+    }
+
     #[test]
     fn dds_type_names() {
         assert_eq!(

@@ -1,17 +1,18 @@
 //! Glue between the crate's message and parameter types and ros2-client: the
 //! `ros2_client::Message` marker for every `crate::msgs` type, DDS type names, QoS
-//! profiles (and their rosbag2 `offered_qos_profiles` YAML), and YAML ↔
-//! `ParameterValue`.
+//! profiles (from the [`Qos`] that recordings store in `offered_qos_profiles`), and
+//! YAML ↔ `ParameterValue`.
 
 use std::time::Duration;
 
 use ros2_client::{
-    qos::{Durability, History, Liveliness, Reliability, WhenFull},
+    qos::{Durability, History, Reliability, WhenFull},
     MessageTypeName, ParameterValue, QosProfile,
 };
 use serde_yaml_ng::Value;
 
 use crate::msgs::{self, RosMessage};
+use crate::record::{self, Qos};
 
 macro_rules! mark_messages {
     ($($ty:ty),* $(,)?) => { $(impl ros2_client::Message for $ty {})* };
@@ -37,21 +38,49 @@ pub fn type_name<M: RosMessage>() -> MessageTypeName {
     MessageTypeName::new(M::PACKAGE, M::NAME)
 }
 
-/// The ROS 2 default QoS: reliable, volatile, keep-last 10.
-pub fn ros_default() -> QosProfile {
+/// How long a reliable publisher waits for room in its send window before
+/// `publish` gives up (ros2-client's `WhenFull::Wait`).
+const RELIABLE_WAIT: Duration = Duration::from_millis(100);
+
+/// The ros2-client profile of a QoS as rosbag2 records it ([`Qos`]): history,
+/// reliability and durability; deadline, lifespan and liveliness lease infinite,
+/// liveliness automatic (what rosbag2 stores for an rclcpp default publisher).
+pub fn profile(q: Qos) -> QosProfile {
     QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_millis(100)),
+        .reliability(match q.reliability {
+            record::Reliability::Reliable => Reliability::Reliable {
+                when_full: WhenFull::Wait(RELIABLE_WAIT),
+            },
+            record::Reliability::BestEffort => Reliability::BestEffort,
         })
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+        .durability(match q.durability {
+            record::Durability::Volatile => Durability::Volatile,
+            record::Durability::TransientLocal => Durability::TransientLocal,
+        })
+        .history(match q.history {
+            record::History::KeepLast(depth) => History::KeepLast {
+                depth: depth as usize,
+            },
+            record::History::KeepAll => History::KeepAll,
+        })
 }
 
-/// Latched topics (surfaces, wear map): reliable, transient-local, keep-last 1.
+/// The QoS of latched topics (surfaces, wear map): the ROS default, transient-local,
+/// keep-last 1.
+pub const LATCHED: Qos = Qos::ros_default().transient_local().keep_last(1);
+
+/// The QoS of the `/clock` publisher: reliable keep-last 1 (matches reliable and
+/// best-effort readers).
+pub const CLOCK: Qos = Qos::ros_default().keep_last(1);
+
+/// The ROS 2 default QoS: reliable, volatile, keep-last 10.
+pub fn ros_default() -> QosProfile {
+    profile(Qos::ros_default())
+}
+
+/// Latched topics (surfaces, wear map): [`LATCHED`].
 pub fn latched() -> QosProfile {
-    ros_default()
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 })
+    profile(LATCHED)
 }
 
 /// `/clock` subscription, as rclcpp's `ClockQoS`: best-effort, keep-last 1 (matches
@@ -62,82 +91,9 @@ pub fn clock_subscription() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
-/// `/clock` publisher: reliable keep-last 1 (matches reliable and best-effort readers).
+/// `/clock` publisher: [`CLOCK`].
 pub fn clock_publisher() -> QosProfile {
-    ros_default().history(History::KeepLast { depth: 1 })
-}
-
-/// A QoS profile as rosbag2 writes it into a channel's `offered_qos_profiles` metadata:
-/// a YAML list with one profile, integer enums (readable by Humble and Jazzy), zero
-/// durations for "default".
-pub fn qos_to_bag_yaml(q: &QosProfile) -> String {
-    let (history, depth) = match q.history {
-        History::KeepLast { depth } => (1, depth),
-        History::KeepAll => (2, 0),
-    };
-    let reliability = match q.reliability {
-        Reliability::Reliable { .. } => 1,
-        Reliability::BestEffort => 2,
-    };
-    let durability = match q.durability {
-        Durability::TransientLocal => 1,
-        Durability::Volatile => 2,
-    };
-    let liveliness = match q.liveliness {
-        Liveliness::Automatic => 1,
-        Liveliness::ManualByTopic => 3,
-    };
-    let dur = |d: Option<Duration>| match d {
-        None => "\n    sec: 0\n    nsec: 0".to_string(),
-        Some(d) => format!("\n    sec: {}\n    nsec: {}", d.as_secs(), d.subsec_nanos()),
-    };
-    format!(
-        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  \
-durability: {durability}\n  deadline:{}\n  lifespan:{}\n  liveliness: {liveliness}\n  \
-liveliness_lease_duration:{}\n  avoid_ros_namespace_conventions: false\n",
-        dur(q.deadline),
-        dur(q.lifespan),
-        dur(q.liveliness_lease)
-    )
-}
-
-/// The QoS to replay a recorded channel with: reliability and durability from the
-/// bag's `offered_qos_profiles` (integer or string enums), keep-last with the recorded
-/// depth (at least 10). Missing or unreadable metadata gives the ROS default.
-pub fn qos_from_bag_yaml(yaml: Option<&str>) -> QosProfile {
-    let mut q = ros_default();
-    let Some(text) = yaml else { return q };
-    let Ok(Value::Sequence(list)) = serde_yaml_ng::from_str::<Value>(text) else {
-        return q;
-    };
-    let Some(Value::Mapping(p)) = list.first() else {
-        return q;
-    };
-    let get = |k: &str| p.get(Value::String(k.into()));
-    let word = |v: Option<&Value>| -> String {
-        match v {
-            Some(Value::Number(n)) => n.to_string(),
-            Some(Value::String(s)) => s.to_ascii_lowercase(),
-            _ => String::new(),
-        }
-    };
-    match word(get("reliability")).as_str() {
-        "2" | "best_effort" => q = q.reliability(Reliability::BestEffort),
-        _ => {}
-    }
-    if let "1" | "transient_local" = word(get("durability")).as_str() {
-        q = q.durability(Durability::TransientLocal);
-    }
-    let depth = get("depth").and_then(Value::as_u64).unwrap_or(0) as usize;
-    match word(get("history")).as_str() {
-        "2" | "keep_all" => q = q.history(History::KeepAll),
-        _ => {
-            q = q.history(History::KeepLast {
-                depth: depth.max(10),
-            })
-        }
-    }
-    q
+    profile(CLOCK)
 }
 
 /// A parameter's YAML value (as `Params::to_flat` gives it) as a ROS parameter value.
@@ -249,21 +205,31 @@ mod tests {
     }
 
     #[test]
-    fn bag_qos_round_trips() {
-        let y = qos_to_bag_yaml(&latched());
-        let parsed: Value = serde_yaml_ng::from_str(&y).unwrap();
-        assert_eq!(parsed[0]["durability"].as_i64(), Some(1));
-        assert_eq!(parsed[0]["reliability"].as_i64(), Some(1));
-        assert_eq!(parsed[0]["deadline"]["sec"].as_i64(), Some(0));
-        let q = qos_from_bag_yaml(Some(&y));
-        assert_eq!(q.durability, Durability::TransientLocal);
-        assert!(matches!(q.reliability, Reliability::Reliable { .. }));
-        // Jazzy writes strings.
-        let jazzy = "- history: keep_last\n  depth: 5\n  reliability: best_effort\n  durability: volatile\n";
-        let q = qos_from_bag_yaml(Some(jazzy));
+    fn profiles_follow_the_recorded_qos() {
+        assert_eq!(
+            ros_default(),
+            QosProfile::publisher_default()
+                .reliability(Reliability::Reliable {
+                    when_full: WhenFull::Wait(RELIABLE_WAIT)
+                })
+                .durability(Durability::Volatile)
+                .history(History::KeepLast { depth: 10 })
+        );
+        let l = latched();
+        assert_eq!(l.durability, Durability::TransientLocal);
+        assert_eq!(l.history, History::KeepLast { depth: 1 });
+        assert!(matches!(l.reliability, Reliability::Reliable { .. }));
+        let q = profile(Qos::ros_default().best_effort().keep_last(5));
         assert_eq!(q.reliability, Reliability::BestEffort);
         assert_eq!(q.durability, Durability::Volatile);
-        assert_eq!(q.history, History::KeepLast { depth: 10 });
-        assert_eq!(qos_from_bag_yaml(None), ros_default());
+        assert_eq!(q.history, History::KeepLast { depth: 5 });
+        let all = Qos {
+            history: record::History::KeepAll,
+            ..Qos::ros_default()
+        };
+        assert_eq!(profile(all).history, History::KeepAll);
+        // What a Jazzy bag stores (string enums) gives the same profile as the integers.
+        let jazzy = "- history: keep_last\n  depth: 5\n  reliability: best_effort\n  durability: volatile\n";
+        assert_eq!(profile(Qos::parse_offered(jazzy).unwrap()), q);
     }
 }

@@ -33,7 +33,6 @@ use ros2_client::{
 };
 use serde_yaml_ng::Value;
 
-use super::bag::RecordSink;
 use super::clock::NodeClock;
 use super::gait_feed::GaitFeed;
 use super::input::{InputBuffer, InputCounters, Rejection};
@@ -42,6 +41,7 @@ use super::outputs;
 use super::physics::{NodePhysics, Snapshot, WearSnapshot};
 use super::ros_args::Names;
 use super::ros_types::{self, parameter_to_yaml, type_name, yaml_to_parameter};
+use crate::gait::Gait;
 use crate::msgs::builtin_interfaces::Time;
 use crate::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
 use crate::msgs::geometry_msgs::WrenchStamped;
@@ -49,6 +49,7 @@ use crate::msgs::rosgraph_msgs::Clock;
 use crate::msgs::std_msgs::{Float64, Header};
 use crate::msgs::{self, RosMessage};
 use crate::params::{OverrunPolicy, Params};
+use crate::record::{Channel, Qos, Recorder};
 use crate::Error;
 
 /// Default topic names, relative to the node's namespace unless absolute.
@@ -116,12 +117,16 @@ pub struct NodeConfig {
     pub remaps: Vec<(String, String)>,
     /// DDS domain (`ROS_DOMAIN_ID`).
     pub domain_id: u16,
-    /// Feed the inputs from a gait instead of subscribing to them.
-    pub gait: Option<GaitFeed>,
+    /// Feed the inputs from a gait (at its sample times, see [`GaitFeed`]) instead of
+    /// subscribing to them.
+    pub gait: Option<Gait>,
     /// Repeat the gait (default true).
     pub gait_loop: bool,
-    /// Record every input and output topic.
-    pub record: Option<Box<dyn RecordSink>>,
+    /// Record every input and output topic. Only the publishing and input threads
+    /// write to it (never the physics thread), without blocking: a full queue drops
+    /// messages, counted and logged at close. Closed (summary, index) when the node
+    /// stops.
+    pub record: Option<Recorder>,
     /// Stop after this much node-clock time [s].
     pub duration: Option<f64>,
     /// Publish `/clock` with the simulation time (the node is the time source).
@@ -265,22 +270,60 @@ impl Inputs {
     }
 }
 
-/// A topic as the recorder needs it.
-struct TopicMeta {
-    topic: String,
-    type_name: String,
-    definition: String,
-    qos_yaml: String,
+/// The recording of a run, shared by the threads that write to it (publishing, input
+/// subscriptions, gait feeder). Writing never blocks: a full queue drops the message
+/// (counted by the [`Recorder`], warned about at most once a second); a failed writer
+/// (disk full, ...) is reported once and recording stops.
+struct Recording {
+    rec: Recorder,
+    log: Arc<Logger>,
+    failed: AtomicBool,
 }
 
-impl TopicMeta {
-    fn new<M: RosMessage>(topic: &str, qos: &QosProfile) -> Arc<TopicMeta> {
-        Arc::new(TopicMeta {
-            topic: topic.to_string(),
-            type_name: M::type_name(),
-            definition: M::full_definition(),
-            qos_yaml: ros_types::qos_to_bag_yaml(qos),
-        })
+impl Recording {
+    fn channel<M: RosMessage>(&self, topic: &str, qos: Qos) -> Result<Channel<M>, NodeError> {
+        Ok(self.rec.channel::<M>(topic, qos)?)
+    }
+
+    /// Record `msg` with receive (log) time `log_ns` and publish time `publish_ns`.
+    fn write<M: RosMessage>(&self, ch: &Channel<M>, log_ns: i64, publish_ns: i64, msg: &M) {
+        if self.failed.load(Ordering::Relaxed) {
+            return;
+        }
+        let (log_ns, publish_ns) = (log_ns.max(0) as u64, publish_ns.max(0) as u64);
+        match self
+            .rec
+            .write_with_publish_time(ch, log_ns, publish_ns, msg)
+        {
+            Ok(true) => {}
+            Ok(false) => {
+                let dropped = self.rec.dropped();
+                self.log.limited(
+                    LogLevel::Warn,
+                    "recording-queue",
+                    &format!(
+                        "recording queue full: {} message not recorded ({dropped} dropped so far)",
+                        ch.topic()
+                    ),
+                );
+            }
+            Err(e) => {
+                if !self.failed.swap(true, Ordering::Relaxed) {
+                    self.log.error(&format!("recording stopped: {e}"));
+                }
+            }
+        }
+    }
+
+    /// Close the file and log what it holds, with the drops per topic.
+    fn close(self) -> Result<(), NodeError> {
+        let stats = self.rec.close()?;
+        if stats.dropped > 0 {
+            self.log.warn(&stats.to_string());
+        } else {
+            self.log.info(&stats.to_string());
+        }
+        Ok(())
     }
 }
 
@@ -293,7 +336,6 @@ enum Out {
     },
     Wear(Box<WearSnapshot>, i64),
     Diagnostics(DiagnosticArray, i64),
-    Record(Arc<TopicMeta>, i64, Vec<u8>),
 }
 
 // ---------------------------------------------------------------------------------
@@ -301,23 +343,33 @@ enum Out {
 
 struct Pub<M: RosMessage + ros2_client::Message> {
     publisher: Publisher<M>,
-    meta: Arc<TopicMeta>,
+    topic: String,
+    /// The topic's channel in the recording, if recording.
+    channel: Option<Channel<M>>,
     count: u64,
 }
 
 impl<M: RosMessage + ros2_client::Message> Pub<M> {
-    fn new(node: &mut Node, topic: &str, qos: QosProfile) -> Result<Pub<M>, NodeError> {
+    /// A publisher offering `qos`, recorded (with that QoS) into `rec` if given.
+    fn new(
+        node: &mut Node,
+        topic: &str,
+        qos: Qos,
+        rec: Option<&Recording>,
+    ) -> Result<Pub<M>, NodeError> {
         let name =
             Name::parse(topic).map_err(|e| NodeError::Config(format!("topic {topic}: {e}")))?;
+        let profile = ros_types::profile(qos);
         let t = node
-            .create_topic(&name, type_name::<M>(), &qos)
+            .create_topic(&name, type_name::<M>(), &profile)
             .map_err(|e| NodeError::Dds(format!("topic {topic}: {e:?}")))?;
         let publisher = node
-            .create_publisher::<M>(&t, Some(qos.clone()))
+            .create_publisher::<M>(&t, Some(profile))
             .map_err(|e| NodeError::Dds(format!("publisher {topic}: {e:?}")))?;
         Ok(Pub {
             publisher,
-            meta: TopicMeta::new::<M>(topic, &qos),
+            topic: topic.to_string(),
+            channel: rec.map(|r| r.channel(topic, qos)).transpose()?,
             count: 0,
         })
     }
@@ -338,42 +390,22 @@ struct Publishers {
 }
 
 struct PublishCtx {
-    recorder: Option<Box<dyn RecordSink>>,
+    recording: Option<Arc<Recording>>,
     log: Arc<Logger>,
-    buf: Vec<u8>,
 }
 
 impl PublishCtx {
-    fn record(&mut self, meta: &TopicMeta, ns: i64, cdr: &[u8]) {
-        if let Some(r) = self.recorder.as_mut() {
-            if let Err(e) = r.write(
-                &meta.topic,
-                &meta.type_name,
-                &meta.definition,
-                &meta.qos_yaml,
-                ns.max(0) as u64,
-                cdr,
-            ) {
-                self.log.error(&format!("recording stopped: {e}"));
-                self.recorder = None;
-            }
-        }
-    }
-
+    /// Publish `msg` stamped `ns` and record it with log and publish time `ns`.
     fn send<M: RosMessage + ros2_client::Message>(&mut self, p: &mut Pub<M>, msg: M, ns: i64) {
-        if self.recorder.is_some() {
-            let mut buf = std::mem::take(&mut self.buf);
-            if msgs::to_cdr_into(&msg, &mut buf).is_ok() {
-                self.record(&p.meta, ns, &buf);
-            }
-            self.buf = buf;
+        if let (Some(r), Some(ch)) = (&self.recording, &p.channel) {
+            r.write(ch, ns, ns, &msg);
         }
         match p.publisher.publish(msg) {
             Ok(()) => p.count += 1,
             Err(e) => self.log.limited(
                 LogLevel::Warn,
-                &p.meta.topic,
-                &format!("publishing {} failed: {e}", p.meta.topic),
+                &p.topic,
+                &format!("publishing {} failed: {e}", p.topic),
             ),
         }
     }
@@ -383,7 +415,7 @@ fn publishing_thread(
     mut pubs: Publishers,
     mut ctx: PublishCtx,
     rx: mpsc::Receiver<Out>,
-) -> (BTreeMap<String, u64>, Option<Box<dyn RecordSink>>) {
+) -> BTreeMap<String, u64> {
     let stamp = |ns: i64| Time::from_nanos(ns);
     for out in rx {
         match out {
@@ -414,12 +446,11 @@ fn publishing_thread(
                 ctx.send(&mut pubs.wear_map, outputs::wear_map(&w, t), ns);
             }
             Out::Diagnostics(d, ns) => ctx.send(&mut pubs.diagnostics, d, ns),
-            Out::Record(meta, ns, cdr) => ctx.record(&meta, ns, &cdr),
         }
     }
     let mut counts = BTreeMap::new();
     macro_rules! count {
-        ($($p:expr),*) => {$( *counts.entry($p.meta.topic.clone()).or_insert(0) += $p.count; )*};
+        ($($p:expr),*) => {$( *counts.entry($p.topic.clone()).or_insert(0) += $p.count; )*};
     }
     count!(
         pubs.pose,
@@ -434,9 +465,9 @@ fn publishing_thread(
         pubs.surfaces
     );
     if let Some(c) = &pubs.clock {
-        counts.insert(c.meta.topic.clone(), c.count);
+        counts.insert(c.topic.clone(), c.count);
     }
-    (counts, ctx.recorder)
+    counts
 }
 
 // ---------------------------------------------------------------------------------
@@ -921,13 +952,22 @@ struct InputSide {
     clock: Arc<NodeClock>,
     inputs: Arc<Inputs>,
     log: Arc<Logger>,
-    out: mpsc::Sender<Out>,
-    flexion_meta: Arc<TopicMeta>,
-    load_meta: Arc<TopicMeta>,
+    flexion_topic: String,
+    load_topic: String,
+    recording: Option<Arc<InputRecording>>,
+}
+
+/// The inputs' channels in the recording.
+struct InputRecording {
+    rec: Arc<Recording>,
+    flexion: Channel<Float64>,
+    load: Channel<WrenchStamped>,
 }
 
 impl InputSide {
-    fn flexion(&self, msg: &Float64, ns: i64, record: bool) {
+    /// A flexion sample stamped `ns` (its sample time), received at `receive_ns`.
+    /// Recorded (log time `receive_ns`, publish time `ns`) whether valid or not.
+    fn flexion(&self, msg: &Float64, ns: i64, receive_ns: i64) {
         let Some(t) = self.clock.to_t(ns) else {
             self.log.limited(
                 LogLevel::Warn,
@@ -936,6 +976,9 @@ impl InputSide {
             );
             return;
         };
+        if let Some(r) = &self.recording {
+            r.rec.write(&r.flexion, receive_ns, ns, msg);
+        }
         let r = self.inputs.lock().push_flexion(t, msg.data);
         match r {
             Ok(()) => self.inputs.cv.notify_all(),
@@ -944,22 +987,17 @@ impl InputSide {
                 why.key(),
                 &format!(
                     "{} message dropped ({}): flexion = {} rad; going on with the last good input",
-                    self.flexion_meta.topic,
+                    self.flexion_topic,
                     why.describe(),
                     msg.data
                 ),
             ),
         }
-        if record {
-            if let Ok(cdr) = msgs::to_cdr(msg) {
-                let _ = self
-                    .out
-                    .send(Out::Record(self.flexion_meta.clone(), ns, cdr));
-            }
-        }
     }
 
-    fn load(&self, msg: &WrenchStamped, receive_ns: i64, record: bool) {
+    /// A load received at `receive_ns`, published at `publish_ns`. Recorded (with
+    /// those times) whether valid or not.
+    fn load(&self, msg: &WrenchStamped, receive_ns: i64, publish_ns: i64) {
         // Stamped loads use their stamp; an unset stamp means "now".
         let stamp_ns = match msg.header.stamp.as_nanos() {
             0 => receive_ns,
@@ -973,6 +1011,9 @@ impl InputSide {
             );
             return;
         };
+        if let Some(r) = &self.recording {
+            r.rec.write(&r.load, receive_ns, publish_ns, msg);
+        }
         let f = msg.wrench.force;
         let m = msg.wrench.torque;
         let r = self.inputs.lock().push_load(
@@ -987,25 +1028,19 @@ impl InputSide {
                 why.key(),
                 &format!(
                     "{} message dropped ({}): force = ({}, {}, {}) N, moment = ({}, {}, {}) N·m; going on with the last good input",
-                    self.load_meta.topic,
+                    self.load_topic,
                     why.describe(),
                     f.x, f.y, f.z, m.x, m.y, m.z
                 ),
             ),
         }
-        if record {
-            if let Ok(cdr) = msgs::to_cdr(msg) {
-                let _ = self
-                    .out
-                    .send(Out::Record(self.load_meta.clone(), receive_ns, cdr));
-            }
-        }
     }
 }
 
-fn gait_feeder(side: InputSide, gait: GaitFeed, looped: bool, stop: Arc<AtomicBool>) {
-    let mut fi = 0usize;
-    let mut li = 0usize;
+/// Deliver the gait's samples when the node clock reaches their time (lap `k` of a
+/// repeated feed is shifted by `k · period`).
+fn gait_feeder(side: InputSide, feed: GaitFeed, stop: Arc<AtomicBool>) {
+    let mut i = 0usize;
     let mut lap = 0u64;
     loop {
         if stop.load(Ordering::SeqCst) {
@@ -1015,43 +1050,29 @@ fn gait_feeder(side: InputSide, gait: GaitFeed, looped: bool, stop: Arc<AtomicBo
             thread::sleep(Duration::from_millis(2));
             continue;
         };
-        let off = lap as f64 * gait.period;
-        while fi < gait.flexion.len() && gait.flexion[fi].0 + off <= now {
-            let (t, v) = gait.flexion[fi];
-            let ns = side.clock.stamp_ns(t + off);
-            side.flexion(&Float64 { data: v }, ns, true);
-            fi += 1;
-        }
-        while li < gait.load.len() && gait.load[li].0 + off <= now {
-            let (t, f, m) = gait.load[li];
-            let ns = side.clock.stamp_ns(t + off);
+        let off = lap as f64 * feed.period;
+        while let Some(s) = feed.samples.get(i).filter(|s| s.t + off <= now) {
+            let ns = side.clock.stamp_ns(s.t + off);
+            side.flexion(&Float64 { data: s.flexion }, ns, ns);
             let msg = WrenchStamped {
                 header: Header::new(Time::from_nanos(ns), outputs::TIBIA),
                 wrench: msgs::geometry_msgs::Wrench {
-                    force: f.into(),
-                    torque: m.into(),
+                    force: s.force.into(),
+                    torque: s.moment.into(),
                 },
             };
-            side.load(&msg, ns, true);
-            li += 1;
+            side.load(&msg, ns, ns);
+            i += 1;
         }
-        if fi >= gait.flexion.len() && li >= gait.load.len() {
-            if !looped {
+        let Some(next) = feed.samples.get(i) else {
+            if !feed.looped {
                 return;
             }
             lap += 1;
-            fi = 0;
-            li = 0;
+            i = 0;
             continue;
-        }
-        let next = gait
-            .flexion
-            .get(fi)
-            .map(|s| s.0)
-            .unwrap_or(f64::INFINITY)
-            .min(gait.load.get(li).map(|s| s.0).unwrap_or(f64::INFINITY))
-            + off;
-        let dt = (next - now).clamp(0.0, 0.002);
+        };
+        let dt = (next.t + off - now).clamp(0.0, 0.002);
         thread::sleep(Duration::from_secs_f64(dt));
     }
 }
@@ -1065,7 +1086,6 @@ fn subscription_thread(
     load: Option<Load>,
     clock: Option<Subscription<Clock>>,
     stop: futures::channel::oneshot::Receiver<()>,
-    record: bool,
 ) {
     futures::executor::block_on(async move {
         let mut flex_s = match &flex {
@@ -1088,22 +1108,23 @@ fn subscription_thread(
                         // Float64 has no header: its stamp is the writer's source
                         // timestamp on a wall clock, the reception time under sim time.
                         let source = info.source_timestamp().map(|t| t.to_nanos());
+                        let received = side.clock.now_ns();
                         let ns = match (side.clock.is_sim(), source) {
-                            (false, Some(s)) if s > 0 => s,
-                            _ => side.clock.now_ns().unwrap_or(i64::MIN),
+                            (false, Some(s)) if s > 0 => Some(s),
+                            _ => received,
                         };
-                        if ns == i64::MIN {
-                            side.log.limited(LogLevel::Warn, "noclock", "flexion before the first /clock: dropped");
-                        } else {
-                            side.flexion(&msg, ns, record);
+                        match (ns, received) {
+                            (Some(ns), Some(rx)) => side.flexion(&msg, ns, rx),
+                            _ => side.log.limited(LogLevel::Warn, "noclock", "flexion before the first /clock: dropped"),
                         }
                     }
                     Err(e) => side.log.limited(LogLevel::Warn, "flexread", &format!("flexion read error: {e:?}")),
                 },
                 m = load_s.select_next_some() => match m {
-                    Ok((msg, _info)) => {
+                    Ok((msg, info)) => {
                         let ns = side.clock.now_ns().unwrap_or(0);
-                        side.load(&msg, ns, record);
+                        let sent = info.source_timestamp().map_or(ns, |t| t.to_nanos());
+                        side.load(&msg, ns, sent);
                     }
                     Err(e) => side.log.limited(LogLevel::Warn, "loadread", &format!("load read error: {e:?}")),
                 },
@@ -1226,8 +1247,17 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         limited: Mutex::new(HashMap::new()),
     });
 
+    let recording = config.record.take().map(|rec| {
+        Arc::new(Recording {
+            rec,
+            log: log.clone(),
+            failed: AtomicBool::new(false),
+        })
+    });
+    let rec = recording.as_deref();
+
     // Topics. /clock first (rosgraph_msgs/Clock), before the spinner makes its own.
-    let qd = ros_types::ros_default();
+    let qd = Qos::ros_default();
     let clock_sub = if params.use_sim_time {
         Some(subscription::<Clock>(
             &mut node,
@@ -1241,30 +1271,28 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         Some(Pub::<Clock>::new(
             &mut node,
             &names.topic(topics::CLOCK),
-            ros_types::clock_publisher(),
+            ros_types::CLOCK,
+            rec,
         )?)
     } else {
         None
     };
+    macro_rules! publisher {
+        ($topic:expr, $qos:expr) => {
+            Pub::new(&mut node, &names.topic($topic), $qos, rec)?
+        };
+    }
     let mut pubs = Publishers {
-        pose: Pub::new(&mut node, &names.topic(topics::POSE), qd.clone())?,
-        tf: Pub::new(&mut node, &names.topic(topics::TF), qd.clone())?,
-        twist: Pub::new(&mut node, &names.topic(topics::TWIST), qd.clone())?,
-        pressure: Pub::new(&mut node, &names.topic(topics::PRESSURE), qd.clone())?,
-        contact: Pub::new(&mut node, &names.topic(topics::CONTACT), qd.clone())?,
-        friction: Pub::new(&mut node, &names.topic(topics::FRICTION), qd.clone())?,
-        wear: Pub::new(&mut node, &names.topic(topics::WEAR), qd.clone())?,
-        wear_map: Pub::new(
-            &mut node,
-            &names.topic(topics::WEAR_MAP),
-            ros_types::latched(),
-        )?,
-        diagnostics: Pub::new(&mut node, &names.topic(topics::DIAGNOSTICS), qd.clone())?,
-        surfaces: Pub::new(
-            &mut node,
-            &names.topic(topics::SURFACES),
-            ros_types::latched(),
-        )?,
+        pose: publisher!(topics::POSE, qd),
+        tf: publisher!(topics::TF, qd),
+        twist: publisher!(topics::TWIST, qd),
+        pressure: publisher!(topics::PRESSURE, qd),
+        contact: publisher!(topics::CONTACT, qd),
+        friction: publisher!(topics::FRICTION, qd),
+        wear: publisher!(topics::WEAR, qd),
+        wear_map: publisher!(topics::WEAR_MAP, ros_types::LATCHED),
+        diagnostics: publisher!(topics::DIAGNOSTICS, qd),
+        surfaces: publisher!(topics::SURFACES, ros_types::LATCHED),
         clock: clock_pub,
     };
     let flexion_topic = names.topic(topics::FLEXION);
@@ -1274,12 +1302,12 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
             Some(subscription::<Float64>(
                 &mut node,
                 &flexion_topic,
-                qd.clone(),
+                ros_types::profile(qd),
             )?),
             Some(subscription::<WrenchStamped>(
                 &mut node,
                 &load_topic,
-                qd.clone(),
+                ros_types::profile(qd),
             )?),
         )
     } else {
@@ -1324,9 +1352,8 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     let surfaces = physics.surfaces();
     let (tx, rx) = mpsc::channel::<Out>();
     let mut ctx = PublishCtx {
-        recorder: config.record.take(),
+        recording: recording.clone(),
         log: log.clone(),
-        buf: Vec::new(),
     };
     if !surfaces.is_empty() {
         let ns = clock.now_ns().unwrap_or(0);
@@ -1343,37 +1370,44 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         cv: Condvar::new(),
     });
     let stop_internal = Arc::new(AtomicBool::new(false));
+    let input_recording = match &recording {
+        Some(r) => Some(Arc::new(InputRecording {
+            rec: r.clone(),
+            flexion: r.channel(&flexion_topic, qd)?,
+            load: r.channel(&load_topic, qd)?,
+        })),
+        None => None,
+    };
     let side = || InputSide {
         clock: clock.clone(),
         inputs: inputs.clone(),
         log: log.clone(),
-        out: tx.clone(),
-        flexion_meta: TopicMeta::new::<Float64>(&flexion_topic, &qd),
-        load_meta: TopicMeta::new::<WrenchStamped>(&load_topic, &qd),
+        flexion_topic: flexion_topic.clone(),
+        load_topic: load_topic.clone(),
+        recording: input_recording.clone(),
     };
     let (stop_tx, stop_rx) = futures::channel::oneshot::channel::<()>();
-    let recording = true;
     let sub_side = side();
     let sub_thread = thread::Builder::new()
         .name("subscriptions".into())
-        .spawn(move || {
-            subscription_thread(sub_side, flex_sub, load_sub, clock_sub, stop_rx, recording)
-        })
+        .spawn(move || subscription_thread(sub_side, flex_sub, load_sub, clock_sub, stop_rx))
         .map_err(|e| NodeError::Dds(format!("thread: {e}")))?;
     let feeder = match config.gait.take() {
         Some(g) => {
             let s = side();
             let st = stop_internal.clone();
-            let looped = config.gait_loop;
+            let feed = GaitFeed::new(&g, config.gait_loop);
             Some(
                 thread::Builder::new()
                     .name("gait-feeder".into())
-                    .spawn(move || gait_feeder(s, g, looped, st))
+                    .spawn(move || gait_feeder(s, feed, st))
                     .map_err(|e| NodeError::Dds(format!("thread: {e}")))?,
             )
         }
         None => None,
     };
+    // The threads hold the only other references (closed at shutdown, see below).
+    drop(input_recording);
     let shared = PhysicsShared {
         clock: clock.clone(),
         inputs: inputs.clone(),
@@ -1412,8 +1446,8 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         thread::sleep(Duration::from_millis(10));
     }
 
-    // Shut down: physics and feeder first, then inputs, then publishing (drains and
-    // closes the recording), then the node.
+    // Shut down: physics and feeder first, then inputs, then publishing (drains its
+    // queue), then the recording (summary and index), then the node.
     stop_internal.store(true, Ordering::SeqCst);
     inputs.cv.notify_all();
     let pr = phys_thread
@@ -1424,12 +1458,15 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     }
     let _ = stop_tx.send(());
     let _ = sub_thread.join();
-    let (published, recorder) = pub_thread
+    let published = pub_thread
         .join()
         .map_err(|_| NodeError::Dds("publishing thread panicked".into()))?;
-    if let Some(mut r) = recorder {
-        r.finish()?;
-        log.info("recording closed");
+    // Every thread that wrote to the recording has ended: close it.
+    if let Some(r) = recording {
+        match Arc::try_unwrap(r) {
+            Ok(r) => r.close()?,
+            Err(_) => log.error("recording still in use at shutdown: closed when released"),
+        }
     }
     let counters = inputs.lock().counters();
     log.info(&format!(
