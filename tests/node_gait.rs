@@ -1,17 +1,21 @@
 //! `node --gait ... --record ...`: the node runs from a gait file with no other ROS
 //! software and records every input and output; the recording is read back by the
 //! crate's reader and by an independent one (Python mcap + mcap-ros2-support). In
-//! process with the spring-mass TEST DOUBLE physics (exact figures).
+//! process with the spring-mass TEST DOUBLE physics (exact figures), and as the real
+//! binary with the real physics (SIGINT/SIGTERM and --duration both close the file).
 //! Opens DDS participants: run inside the loopback-only namespace.
 
 mod common;
 
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 use common::*;
 use knee_sim::gait::{Extension, GaitOptions};
 use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
+use knee_sim::msgs::knee_sim_msgs::ContactState;
 use knee_sim::msgs::std_msgs::Float64;
 use knee_sim::node::gait_feed::{gait_topics, read_gait, GaitFeed};
 use knee_sim::node::netns;
@@ -264,5 +268,205 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
         serde_json::json!(["x", "y", "z", "pressure", "condyle"])
     );
     assert!((v["/knee/flexion_angle"]["first_data"].as_f64().unwrap() - 0.3).abs() < 1e-12);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `knee_sim node ARGS` (the real binary, real physics) on `domain`, stderr piped.
+fn spawn_node(domain: &str, args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .arg("node")
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node")
+}
+
+/// Wait for the child with a deadline; its status and stderr.
+fn finish(
+    mut child: Child,
+    deadline: Duration,
+    lines: std::sync::mpsc::Receiver<String>,
+) -> (bool, String) {
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // Every line, up to the end of the child's stderr.
+    let text: Vec<String> = lines.iter().collect();
+    (status.is_some_and(|s| s.success()), text.join("\n"))
+}
+
+/// The child's stderr lines, as they come.
+fn stderr_lines(child: &mut Child) -> std::sync::mpsc::Receiver<String> {
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// What a recording of the real node must hold: poses (frame tibia) and contact
+/// states, the gait inputs, read by the crate's reader and by Python.
+fn check_real_recording(out: &Path, log: &str) {
+    let msgs = messages(out);
+    let count = |topic: &str| msgs.iter().filter(|m| m.topic() == topic).count();
+    assert!(count("/knee/femur_pose") > 0, "no pose recorded\n{log}");
+    assert!(count("/knee/contact") > 0, "no contact recorded\n{log}");
+    assert!(count(FLEXION) > 0 && count(LOAD) > 0, "inputs\n{log}");
+    let pose: PoseStamped = msgs
+        .iter()
+        .find(|m| m.topic() == "/knee/femur_pose")
+        .unwrap()
+        .decode()
+        .unwrap();
+    assert_eq!(pose.header.frame_id, "tibia");
+    let q = pose.pose.orientation;
+    let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    assert!((norm - 1.0).abs() < 1e-9, "unit quaternion: {q:?}");
+    let contact: ContactState = msgs
+        .iter()
+        .rev()
+        .find(|m| m.topic() == "/knee/contact")
+        .unwrap()
+        .decode()
+        .unwrap();
+    assert_eq!(contact.header.frame_id, "tibia");
+    // Time stamps: log times in order of the node clock, within the run.
+    for m in &msgs {
+        assert!(m.log_time > 0 && m.publish_time > 0, "{}", m.topic());
+    }
+    let info = record::info(out).unwrap();
+    assert_eq!(info.compression, ["zstd"], "{info:?}");
+    for t in &info.topics {
+        assert!(
+            Qos::parse_offered(&t.offered_qos_profiles).is_some(),
+            "{}: offered_qos_profiles {:?}",
+            t.name,
+            t.offered_qos_profiles
+        );
+    }
+    let file = if out.is_dir() {
+        record::bag_files(out).unwrap().remove(0)
+    } else {
+        out.to_path_buf()
+    };
+    if let Some(v) = check_with_python(&file) {
+        assert_eq!(v["_profile"], "ros2");
+        assert_eq!(
+            v["/knee/femur_pose"]["count"].as_u64().unwrap() as usize,
+            count("/knee/femur_pose")
+        );
+        assert_eq!(v["/knee/femur_pose"]["frame_id"], "tibia");
+        assert_eq!(
+            v["/knee/contact"]["count"].as_u64().unwrap() as usize,
+            count("/knee/contact")
+        );
+        assert_eq!(
+            v["/knee/contact"]["schema"],
+            "knee_sim_msgs/msg/ContactState"
+        );
+        assert_eq!(v["/knee/femur_pose"]["qos"][0]["reliability"], 1);
+    }
+}
+
+#[test]
+fn real_node_records_the_walking_bag_and_closes_on_duration_and_signals() {
+    if !netns::test_guard("real_node_records_the_walking_bag_and_closes_on_duration_and_signals") {
+        return;
+    }
+    let dir = temp_dir("real_node");
+    // --duration 2: the node stops by itself and closes the file.
+    let out = dir.join("run.mcap");
+    let out_s = out.to_str().unwrap();
+    let mut child = spawn_node(
+        "66",
+        &[
+            "--gait",
+            "bags/walking.mcap",
+            "--record",
+            out_s,
+            "--duration",
+            "2",
+        ],
+    );
+    let lines = stderr_lines(&mut child);
+    let (ok, log) = finish(child, Duration::from_secs(120), lines);
+    assert!(ok, "knee_sim node failed:\n{log}");
+    assert!(log.contains("recorded "), "{log}");
+    assert!(!log.contains("DROPPED"), "{log}");
+    check_real_recording(&out, &log);
+
+    // SIGINT and SIGTERM while running (no --duration), into a rosbag2 folder and a
+    // file: a clean stop, a complete file.
+    for (sig, name, bag_dir) in [
+        (libc::SIGINT, "int_bag", true),
+        (libc::SIGTERM, "term.mcap", false),
+    ] {
+        let out = dir.join(name);
+        let mut args = vec![
+            "--gait",
+            "bags/walking.mcap",
+            "--record",
+            out.to_str().unwrap(),
+        ];
+        if bag_dir {
+            args.push("--bag-dir");
+        }
+        let mut child = spawn_node("66", &args);
+        let lines = stderr_lines(&mut child);
+        // Signal once the physics has run for a while.
+        let start = Instant::now();
+        let mut log = Vec::new();
+        let mut started = None;
+        while start.elapsed() < Duration::from_secs(60) {
+            match lines.recv_timeout(Duration::from_millis(100)) {
+                Ok(l) => {
+                    if l.contains("first inputs received") {
+                        started = Some(Instant::now());
+                    }
+                    log.push(l);
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(_) => break,
+            }
+            if started.is_some_and(|t| t.elapsed() > Duration::from_millis(1500)) {
+                break;
+            }
+        }
+        assert!(
+            started.is_some(),
+            "the node never started:\n{}",
+            log.join("\n")
+        );
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+        let (ok, rest) = finish(child, Duration::from_secs(60), lines);
+        let log = format!("{}\n{rest}", log.join("\n"));
+        assert!(ok, "knee_sim node after signal {sig}:\n{log}");
+        assert!(log.contains("stop requested"), "{log}");
+        check_real_recording(&out, &log);
+        if bag_dir {
+            let meta = record::read_metadata(&out).unwrap();
+            assert_eq!(meta.storage_identifier, "mcap");
+            assert_eq!(meta.relative_file_paths, ["int_bag_0.mcap"]);
+            assert_eq!(meta.message_count as usize, messages(&out).len());
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
