@@ -88,7 +88,9 @@ class Peer:
     def publish(self, t0, fy=-500.0, fx=0.0, phi=None, moment=(0.0, 0.0, 0.0)):
         ns = time.time_ns()
         p = flexion(ns * 1e-9 - t0)[0] if phi is None else phi
-        self.w_flex.write(Float64(data=p))
+        # Source timestamp = the instant the value belongs to (the node's sample time),
+        # not whenever this process gets to write it on a loaded machine.
+        self.w_flex.write(Float64(data=p), timestamp=ns)
         self.w_load.write(WrenchStamped(
             header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia"),
             wrench=Wrench(force=Vector3(x=fx, y=fy, z=0.0), torque=Vector3(*moment)),
