@@ -13,6 +13,7 @@ use serde_yaml_ng::Value;
 
 use crate::msgs::{self, RosMessage};
 use crate::record::{self, Qos};
+use crate::topics;
 
 macro_rules! mark_messages {
     ($($ty:ty),* $(,)?) => { $(impl ros2_client::Message for $ty {})* };
@@ -65,17 +66,17 @@ pub fn profile(q: Qos) -> QosProfile {
         })
 }
 
-/// The QoS of latched topics (surfaces, wear map): the ROS default, transient-local,
-/// keep-last 1.
-pub const LATCHED: Qos = Qos::ros_default().transient_local().keep_last(1);
+/// The QoS of latched topics (surfaces, wear map): [`topics::QOS_LATCHED`]
+/// (transient-local), keep-last 1.
+pub const LATCHED: Qos = topics::QOS_LATCHED.keep_last(1);
 
-/// The QoS of the `/clock` publisher: reliable keep-last 1 (matches reliable and
-/// best-effort readers).
-pub const CLOCK: Qos = Qos::ros_default().keep_last(1);
+/// The QoS of the `/clock` publisher: [`topics::QOS`] keep-last 1 (matches reliable
+/// and best-effort readers).
+pub const CLOCK: Qos = topics::QOS.keep_last(1);
 
-/// The ROS 2 default QoS: reliable, volatile, keep-last 10.
+/// The ROS 2 default QoS ([`topics::QOS`]): reliable, volatile, keep-last 10.
 pub fn ros_default() -> QosProfile {
-    profile(Qos::ros_default())
+    profile(topics::QOS)
 }
 
 /// Latched topics (surfaces, wear map): [`LATCHED`].

@@ -1257,7 +1257,7 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     let rec = recording.as_deref();
 
     // Topics. /clock first (rosgraph_msgs/Clock), before the spinner makes its own.
-    let qd = Qos::ros_default();
+    let qd = crate::topics::QOS;
     let clock_sub = if params.use_sim_time {
         Some(subscription::<Clock>(
             &mut node,
