@@ -27,5 +27,6 @@ pub const WEAR_MAP: &str = "/knee/wear_map";
 
 /// QoS of every topic but the wear map: the ROS 2 default.
 pub const QOS: Qos = Qos::ros_default();
-/// QoS of `/knee/wear_map` (transient-local, so late joiners get the last map).
-pub const QOS_LATCHED: Qos = Qos::ros_default().transient_local();
+/// QoS of `/knee/wear_map` (transient-local keep-last 1, as the node offers it, so late
+/// joiners get the last map).
+pub const QOS_LATCHED: Qos = Qos::ros_default().transient_local().keep_last(1);
