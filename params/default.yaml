@@ -119,7 +119,6 @@ knee_sim:
       archard_factor: 2.2e-16     # m³/(N·m), Archard wear factor of method i
       cs_floor: 0.001             # -, floor of the cross-shear ratio in methods ii and iii
       cycles: 5000000.0           # -, cycles in service for extrapolated wear and creep
-      update_every: 0             # cycles between insert-surface updates with wear (0 = never)
     record:
       chunk_duration: 1.0         # s, longest log-time span of one MCAP chunk (what a crash can lose at most)
       chunk_size: 1048576         # bytes, uncompressed size at which a chunk closes early

@@ -70,9 +70,6 @@ pub struct WearParams {
     pub cs_floor: f64,
     /// Cycles in service for the extrapolated wear and creep [-]. Default 5e6.
     pub cycles: f64,
-    /// Update the insert surface with the accumulated wear every this many simulated
-    /// cycles, scaled to `cycles` (0 = never, the paper's assumption). Default 0.
-    pub update_every: u32,
 }
 
 impl Default for WearParams {
@@ -82,7 +79,6 @@ impl Default for WearParams {
             archard_factor: 2.2e-16,
             cs_floor: 1e-3,
             cycles: 5e6,
-            update_every: 0,
         }
     }
 }

@@ -204,13 +204,16 @@ impl SimulateArgs {
             std::fs::write(p, serde_json::to_string_pretty(&summary)? + "\n")
                 .map_err(|e| knee_sim::Error::io(p, e))?;
         }
+        let st = sim.stats();
         eprintln!(
-            "simulated {:.3} s in {:.2} s wall (real-time factor {:.2}), {} steps ({} rejected){}",
+            "simulated {:.3} s in {:.2} s wall (real-time factor {:.2}), {} steps ({} rejected), {:.0} evaluations per simulated s, {:.1} µs per evaluation{}",
             sim_s,
             wall_s,
             sim_s / wall_s.max(1e-9),
-            sim.stats().accepted,
-            sim.stats().rejected,
+            st.accepted,
+            st.rejected,
+            st.evaluations as f64 / sim_s.max(1e-12),
+            wall_s / (st.evaluations.max(1) as f64) * 1e6,
             stats
                 .map(|s| format!(", {} messages recorded", s.messages))
                 .unwrap_or_default()
