@@ -23,4 +23,4 @@ fi
 
 # Build everything first (needs crates.io), then test offline in the namespace.
 cargo test --no-run
-exec launch_scripts/netns.sh cargo test --offline "$@"
+exec launch_scripts/netns.sh cargo test --offline --no-fail-fast "$@"
