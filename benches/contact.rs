@@ -4,7 +4,9 @@
 //! 6th Grand Challenge implant too). For h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
 //! one contact evaluation (detect → pressures → friction → resultants) per state of a
 //! gait-like sequence sampled every 1e-4 s (an RKF45 step), single thread, timed one by
-//! one; prints the median and mean µs per evaluation, nodes tested and in contact per
+//! one, three times from the same start keeping each evaluation's fastest time (the
+//! machine is shared); prints the median and mean µs per evaluation (the mean split into
+//! plain band evaluations, list rebuilds and full passes), nodes tested and in contact per
 //! evaluation, how often the coherence lists were rebuilt, and the depth error of the
 //! height maps against the exact parry distance over the contact nodes of sampled states.
 
@@ -19,6 +21,8 @@ use nalgebra::Vector3;
 
 struct Row {
     label: String,
+    /// total µs spent in plain band evaluations, rebuilds, full passes
+    split: [f64; 3],
     median: f64,
     mean: f64,
     p90: f64,
@@ -41,31 +45,65 @@ fn coulomb(n: &NodeContact, _c: &CondyleSummary) -> Vector3<f64> {
     }
 }
 
+/// Time every evaluation of `seq` `reps` times from the same start (the work is
+/// deterministic) and keep each evaluation's fastest time: a filter for the noise of a
+/// shared machine.
 fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_every: usize) -> Row {
-    let mut s = m.scratch();
-    for st in seq.iter().take(200) {
-        m.evaluate(st, &mut s, &mut NoFriction);
-    }
-    s.reset();
-    let before = s.stats();
-    let mut times = Vec::with_capacity(seq.len());
+    let reps = 3;
+    let mut best = vec![f64::INFINITY; seq.len()];
+    let mut kinds = vec![0usize; seq.len()];
     let (mut tested, mut contact) = (0usize, 0usize);
+    let mut stats = Default::default();
     let mut fr = coulomb;
-    for st in seq {
-        let t0 = Instant::now();
-        let r = if friction {
-            m.evaluate(st, &mut s, &mut fr)
-        } else {
-            m.evaluate(st, &mut s, &mut NoFriction)
-        };
-        times.push(t0.elapsed().as_secs_f64() * 1e6);
-        tested += r.nodes_tested;
-        contact += r.nodes_in_contact;
-        std::hint::black_box(r);
+    for rep in 0..reps {
+        let mut s = m.scratch();
+        for st in seq.iter().take(200) {
+            m.evaluate(st, &mut s, &mut NoFriction);
+        }
+        s.reset();
+        let before = s.stats();
+        for (k, st) in seq.iter().enumerate() {
+            let k0 = s.stats();
+            let t0 = Instant::now();
+            let r = if friction {
+                m.evaluate(st, &mut s, &mut fr)
+            } else {
+                m.evaluate(st, &mut s, &mut NoFriction)
+            };
+            let dt = t0.elapsed().as_secs_f64() * 1e6;
+            best[k] = best[k].min(dt);
+            let k1 = s.stats();
+            kinds[k] = if k1.full_passes > k0.full_passes {
+                2
+            } else if k1.band_rebuilds > k0.band_rebuilds {
+                1
+            } else {
+                0
+            };
+            if rep == 0 {
+                tested += r.nodes_tested;
+                contact += r.nodes_in_contact;
+            }
+            std::hint::black_box(r);
+        }
+        if rep == 0 {
+            let a = s.stats();
+            stats = knee_sim::contact::DetectionStats {
+                evaluations: a.evaluations - before.evaluations,
+                full_passes: a.full_passes - before.full_passes,
+                band_rebuilds: a.band_rebuilds - before.band_rebuilds,
+                exact_queries: a.exact_queries - before.exact_queries,
+                nodes_tested: a.nodes_tested - before.nodes_tested,
+            };
+        }
     }
-    let st = s.stats();
     let n = seq.len() as f64;
-    let mean = times.iter().sum::<f64>() / n;
+    let mut split = [0.0; 3];
+    for (t, k) in best.iter().zip(&kinds) {
+        split[*k] += t / n;
+    }
+    let mean = best.iter().sum::<f64>() / n;
+    let mut times = best.clone();
     times.sort_by(|a, b| a.total_cmp(b));
     // depth error of the detection against the exact distance on the contact nodes
     let mut depth_err: f64 = 0.0;
@@ -82,14 +120,15 @@ fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_ev
     }
     Row {
         label: label.to_string(),
+        split,
         median: times[times.len() / 2],
         mean,
         p90: times[times.len() * 9 / 10],
         tested: tested as f64 / n,
         contact: contact as f64 / n,
-        full: st.full_passes - before.full_passes,
-        rebuilds: st.band_rebuilds - before.band_rebuilds,
-        exact: (st.exact_queries - before.exact_queries) as f64 / n,
+        full: stats.full_passes,
+        rebuilds: stats.band_rebuilds,
+        exact: stats.exact_queries as f64 / n,
         depth_err,
     }
 }
@@ -128,6 +167,23 @@ fn main() {
         println!(
             "{:.2} µs mean",
             t0.elapsed().as_secs_f64() / (20 * seq.len()) as f64 * 1e6
+        );
+        return;
+    }
+    if let Some(pos) = args.iter().position(|a| a == "--bands") {
+        // tuning aid: the 0.4 mm case with the given coherence widths (comma separated)
+        let w: Vec<f64> = args[pos + 1]
+            .split(',')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let mut p = Params::default();
+        p.contact.coherence_bands = [w[0], w[1], w[2]];
+        let m = model(&p);
+        let seq = sequence::gait_like(&m, n, 1.1);
+        let r = run("bands", &m, &seq, false, 0);
+        println!(
+            "bands {w:?}: median {:.2} µs, mean {:.2} µs ({:.1} + {:.1} + {:.1}), tested {:.0}, rebuilds {}, full {}",
+            r.median, r.mean, r.split[0], r.split[1], r.split[2], r.tested, r.rebuilds, r.full
         );
         return;
     }
@@ -242,15 +298,18 @@ fn main() {
     }
     println!();
     println!(
-        "| case | median µs | mean µs | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval | max |ΔD| µm |"
+        "| case | median µs | mean µs (band + rebuilds + full passes) | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval | max |ΔD| µm |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} | {} | {:.1} | {} |",
+            "| {} | {:.2} | {:.2} ({:.1} + {:.1} + {:.1}) | {:.2} | {:.0} | {:.0} | {} | {} | {:.1} | {} |",
             r.label,
             r.median,
             r.mean,
+            r.split[0],
+            r.split[1],
+            r.split[2],
             r.p90,
             r.tested,
             r.contact,

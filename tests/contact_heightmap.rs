@@ -229,3 +229,122 @@ fn coherence_and_block_culling_give_the_same_contacts_as_full_passes() {
     assert!(st.full_passes < st.evaluations / 10, "{st:?}");
     assert!(st.nodes_tested < a.stats().nodes_tested / 5, "{st:?}");
 }
+
+/// A meshed cap of a sphere (centre `c`, radius `r`): the height field of its lower half
+/// over `|x|, |z| ≤ half` with vertices every `step`, outward winding.
+fn sphere_cap(c: nalgebra::Point3<f64>, r: f64, half: f64, step: f64) -> knee_sim::geometry::Mesh {
+    let n = (2.0 * half / step).round() as usize;
+    let mut m = knee_sim::geometry::Mesh::default();
+    for i in 0..=n {
+        for j in 0..=n {
+            let (x, z) = (-half + i as f64 * step, -half + j as f64 * step);
+            let y = c.y - (r * r - x * x - z * z).sqrt();
+            m.vertices.push(nalgebra::Point3::new(c.x + x, y, c.z + z));
+        }
+    }
+    let id = |i: usize, j: usize| (i * (n + 1) + j) as u32;
+    for i in 0..n {
+        for j in 0..n {
+            m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    // outward = downward at the bottom
+    if m.normal(0).y > 0.0 {
+        m.reverse();
+    }
+    m
+}
+
+#[test]
+fn meshed_sphere_through_the_height_map_matches_the_closed_form() {
+    use knee_sim::contact::{ContactParams, HeightMap, MapOptions, MeshSurface};
+    use knee_sim::geometry::BearingGrid;
+    use std::f64::consts::PI;
+    let (r, delta, h, thick) = (0.05, 2e-4, 0.0002, 0.008);
+    let c = nalgebra::Point3::origin();
+    let mesh = sphere_cap(c, r, 0.009, 0.0002);
+    let opt = MapOptions {
+        resolution: 5e-5,
+        angle_min: -0.35,
+        angle_max: 0.35,
+        axis_height: r,
+        tolerance: 5e-7,
+    };
+    let map = HeightMap::build(&mesh, (-0.0085, 0.0085), (c.x, c.y), &opt, None).unwrap();
+    let grid = BearingGrid::flat(h, (-0.006, 0.006), (-0.006, 0.006), thick);
+    let cp = ContactParams::default();
+    let k = cp.lambda() / thick;
+    let m = ContactModel::with_surface(
+        grid,
+        Box::new(MeshSurface::new(&mesh).unwrap()),
+        Some([Some(map), None]),
+        &cp,
+    )
+    .unwrap();
+    let st = FemurState::at_rest(
+        Vector3::new(0.37 * h, thick + r - delta, 0.21 * h),
+        Vector3::zeros(),
+    );
+    let mut s = m.scratch();
+    let res = m.evaluate(&st, &mut s, &mut NoFriction);
+    let f_exact = PI * k * (r - delta) * delta * delta;
+    let f_small = PI * k * r * delta * delta;
+    println!(
+        "meshed sphere via height map: F = {:.2} N, πK(R−δ)δ² = {:.2} N, πKRδ² = {:.2} N; exact queries {}",
+        res.force.y,
+        f_exact,
+        f_small,
+        s.stats().exact_queries
+    );
+    assert!((res.force.y / f_exact - 1.0).abs() < 0.005);
+    assert!((res.force.y / f_small - 1.0).abs() < 0.01);
+    let a = (res.condyles[0].area / PI).sqrt();
+    assert!((a / (2.0 * r * delta).sqrt() - 1.0).abs() < 0.01);
+    // the map answered for every node in contact
+    assert_eq!(s.stats().exact_queries, 0);
+}
+
+#[test]
+fn coherence_gives_the_same_contacts_as_full_passes_on_the_gc6_implant() {
+    let Some(full) = gc6(0.0006) else { return };
+    let d = gc6_dir().unwrap();
+    let mut p = Params::default();
+    p.geometry.femur_stl = d
+        .join("Femoral_Component_contact.stl")
+        .display()
+        .to_string();
+    p.geometry.insert_stl = d.join("Tibial_Insert_contact.stl").display().to_string();
+    p.geometry.stl_frame = StlFrame::RotateY180;
+    p.contact.mesh_size = 0.0006;
+    p.contact.coherence = false;
+    let imp = knee_sim::geometry::Implant::from_params(&p).unwrap();
+    let nocoh = ContactModel::from_implant(&imp, &p.contact, p.geometry.knot_spacing).unwrap();
+    // a coarse gait-like cycle, densified by interpolation to steps of ~1e-4 s
+    let coarse = sequence::gait_like(&full, 20, 1.1);
+    let mut seq = Vec::new();
+    for w in coarse.windows(2).take(6) {
+        let (qa, qb) = (
+            kinematics::euler_from_rotation(&w[0].rotation),
+            kinematics::euler_from_rotation(&w[1].rotation),
+        );
+        for k in 0..40 {
+            let a = k as f64 / 40.0;
+            let x = w[0].position * (1.0 - a) + w[1].position * a;
+            let q = qa * (1.0 - a) + qb * a;
+            let mut st = FemurState::at_rest(x, q);
+            st.velocity = w[0].velocity;
+            st.omega = w[0].omega;
+            seq.push(st);
+        }
+    }
+    let (mut a, mut b) = (nocoh.scratch(), full.scratch());
+    for (k, st) in seq.iter().enumerate() {
+        let ra = nocoh.evaluate(st, &mut a, &mut NoFriction);
+        let rb = full.evaluate(st, &mut b, &mut NoFriction);
+        assert_eq!(contact_set(&a), contact_set(&b), "sample {k}");
+        assert!((ra.force - rb.force).norm() <= 1e-9 * ra.force.norm().max(1.0));
+    }
+    println!("GC6 coherence: {:?}", b.stats());
+    assert!(b.stats().full_passes < b.stats().evaluations / 4);
+}

@@ -346,45 +346,6 @@ impl HeightMap {
         self.kappa
     }
 
-    /// Debug: (z, r, g) of the vertices of the row nearest to t = 0 with z within
-    /// `[z_lo, z_hi]`.
-    #[doc(hidden)]
-    pub fn debug_row(&self, z_lo: f64, z_hi: f64) -> Vec<(f64, f32, f32)> {
-        let i = ((0.0 - self.t0) / self.dt).round() as usize;
-        (0..self.nz)
-            .filter_map(|j| {
-                let z = self.z0 + j as f64 * self.dz;
-                let k = i * self.nz + j;
-                (z >= z_lo && z <= z_hi).then(|| (z, self.data[4 * k], self.data[4 * k + 1]))
-            })
-            .collect()
-    }
-
-    /// Debug: why a query at `p` fails: 0 ok, 1 behind the axis, 2 outside the t range,
-    /// 3 outside the z range, 4 invalid vertex.
-    #[doc(hidden)]
-    pub fn debug_reason(&self, p: &Point3<f64>) -> u8 {
-        let (dx, dy) = (p.x - self.ax, p.y - self.ay);
-        let u = dx * self.dc[0] + dy * self.dc[1];
-        let w = dx * self.pc[0] + dy * self.pc[1];
-        let rho = (u * u + w * w).sqrt();
-        if rho + u <= 1e-3 * rho {
-            return 1;
-        }
-        let fi = (w / (rho + u) - self.t0) / self.dt;
-        let fj = (p.z - self.z0) / self.dz;
-        if !(fi >= 0.0 && fi < (self.nt - 1) as f64) {
-            return 2;
-        }
-        if !(fj >= 0.0 && fj < (self.nz - 1) as f64) {
-            return 3;
-        }
-        if self.locate(p).is_none() {
-            return 4;
-        }
-        0
-    }
-
     /// Number of usable map vertices.
     pub fn valid_vertices(&self) -> usize {
         self.valid

@@ -35,9 +35,10 @@
 //! - `exact`: the exact mesh distance (parry3d) for every node tested — the reference.
 //!
 //! **Contact-patch coherence** (`contact.coherence`, default on): each evaluation tests
-//! only an inner band of nodes — those within `coherence_inner` of the surface when the
-//! band was built — and rebuilds the band from an outer list (within `coherence_outer`)
-//! or, rarely, from a full pass. A band stays valid while a bound on the femur's motion
+//! only the innermost of three nested lists of nodes — those within
+//! `coherence_bands[0]` (0.1 mm) of the surface when the list was built; an expired list
+//! is rebuilt from the next wider one (0.6 mm, 3 mm), the widest, rarely, from a full
+//! pass. A list stays valid while a bound on the femur's motion
 //! since it was built, `δ = ‖R − R₀‖₂·ρ₀ + ‖X − X₀‖` (ρ₀ the largest node distance from
 //! X₀), with a 5 % and 10 µm safety margin, stays below the band's width: the distance
 //! changes by at most δ, so every node that can be in contact is in the band and the
@@ -118,10 +119,10 @@ pub struct ContactParams {
     pub simd: Simd,
     /// Test only a band of nodes near the last contact patch. Default true.
     pub coherence: bool,
-    /// Width of the inner band [m]. Default 1e-4.
-    pub coherence_inner: f64,
-    /// Width of the outer list [m]. Default 1e-3.
-    pub coherence_outer: f64,
+    /// Widths of the nested node lists of the patch coherence, innermost first [m]:
+    /// each evaluation tests the innermost valid list; an expired list is rebuilt from
+    /// the next wider one, the widest from a full pass. Default [1e-4, 6e-4, 3e-3].
+    pub coherence_bands: [f64; LEVELS],
     /// Skip 4×3 blocks of nodes outside the femur's bounding box in full passes.
     /// Default false.
     pub block_cull: bool,
@@ -135,6 +136,11 @@ pub struct ContactParams {
     /// Height of the maps' flexion axes above each condyle's lowest point [m].
     /// Default 0.025.
     pub map_axis_height: f64,
+    /// Deepest penetration the detection resolves where it relies on the coarse distance
+    /// bound (nodes the height maps cannot answer) [m]: a node whose distance bound
+    /// exceeds it is taken as outside. Default 1e-3 (a foundation pressure of ≈ 350 MPa,
+    /// far beyond polyethylene's).
+    pub max_penetration: f64,
     /// Largest interpolation error of the height maps [m]; where a faceted mesh's creases
     /// make it larger, the exact distance is used. Default 5e-7.
     pub map_tolerance: f64,
@@ -150,13 +156,13 @@ impl Default for ContactParams {
             detection: Detection::HeightMap,
             simd: Simd::Auto,
             coherence: true,
-            coherence_inner: 1e-4,
-            coherence_outer: 1e-3,
+            coherence_bands: [1e-4, 6e-4, 3e-3],
             block_cull: false,
             map_resolution: 1e-4,
             map_angle_min: -60f64.to_radians(),
             map_angle_max: 120f64.to_radians(),
             map_axis_height: 0.025,
+            max_penetration: 1e-3,
             map_tolerance: 5e-7,
         }
     }
@@ -170,13 +176,11 @@ impl Section for ContactParams {
         check::in_range(&k("relaxation_time"), self.relaxation_time, 0.0, 1.0)?;
         check::positive(&k("youngs_modulus"), self.youngs_modulus)?;
         check::in_range(&k("poisson_ratio"), self.poisson_ratio, 0.0, 0.499)?;
-        check::in_range(&k("coherence_inner"), self.coherence_inner, 1e-6, 0.01)?;
-        check::in_range(
-            &k("coherence_outer"),
-            self.coherence_outer,
-            self.coherence_inner,
-            0.05,
-        )?;
+        let mut lo = 2.0 * BAND_SLACK;
+        for (n, w) in self.coherence_bands.iter().enumerate() {
+            check::in_range(&format!("{}[{n}]", k("coherence_bands")), *w, lo, 0.05)?;
+            lo = *w * 1.0001;
+        }
         check::in_range(&k("map_resolution"), self.map_resolution, 1e-5, 1e-3)?;
         check::in_range(&k("map_angle_min"), self.map_angle_min, -1.5, 1.5)?;
         check::in_range(
@@ -192,6 +196,7 @@ impl Section for ContactParams {
             ));
         }
         check::in_range(&k("map_axis_height"), self.map_axis_height, 0.002, 0.1)?;
+        check::in_range(&k("max_penetration"), self.max_penetration, 1e-5, 0.05)?;
         check::in_range(&k("map_tolerance"), self.map_tolerance, 1e-9, 1e-4)
     }
 }
@@ -346,7 +351,7 @@ pub struct DetectionStats {
     pub evaluations: u64,
     /// Full passes over the grid.
     pub full_passes: u64,
-    /// Inner bands rebuilt from the outer list.
+    /// Lists rebuilt from a wider list.
     pub band_rebuilds: u64,
     /// Exact (parry) distance queries: nodes the maps could not answer, or every node
     /// of exact mode, that the coarse lower bound did not cull.
@@ -360,6 +365,10 @@ pub struct DetectionStats {
 struct Band {
     valid: bool,
     nodes: Vec<u32>,
+    /// Each node's distance (or a lower bound of it) when the band was built [m]: lets a
+    /// later scan skip the exact query of a node the maps cannot answer while
+    /// `dist − δ` (δ the motion bound) still keeps it out of reach.
+    dist: Vec<f32>,
     x0: Vector3<f64>,
     r0: Matrix3<f64>,
     /// Largest |Q_T − X₀| over the nodes [m].
@@ -372,14 +381,13 @@ struct Band {
 /// without allocation once warm. One per thread / simulation.
 #[derive(Debug, Clone, Default)]
 pub struct ContactScratch {
-    outer: Band,
-    inner: Band,
+    bands: [Band; LEVELS],
     /// (node, D, outward normal in the femur frame) of nodes with D ≤ 0.
     hits: Vec<(u32, f64, Vector3<f64>)>,
     contacts: Vec<NodeContact>,
     list: Vec<u32>,
-    next_outer: Vec<u32>,
-    next_inner: Vec<u32>,
+    next: [Vec<u32>; LEVELS],
+    next_dist: [Vec<f32>; LEVELS],
     depth32: simd::Depths,
     stats: DetectionStats,
 }
@@ -396,8 +404,9 @@ impl ContactScratch {
     }
     /// Forget the coherence lists (the next evaluation does a full pass).
     pub fn reset(&mut self) {
-        self.outer.valid = false;
-        self.inner.valid = false;
+        for b in &mut self.bands {
+            b.valid = false;
+        }
     }
 }
 
@@ -425,12 +434,13 @@ pub struct ContactModel {
     maps: Option<CondyleMaps>,
     tau: f64,
     coherence: bool,
-    d_inner: f64,
-    d_outer: f64,
+    widths: [f64; LEVELS],
     blocks: Option<Vec<Block>>,
     kernel: simd::Kernel,
     /// Largest penetration anyone could want resolved [m] (exact queries' max_dist).
     max_depth: f64,
+    /// `contact.max_penetration` [m].
+    max_penetration: f64,
     rest: FemurState,
 }
 
@@ -446,11 +456,14 @@ impl std::fmt::Debug for ContactModel {
     }
 }
 
+/// Number of nested coherence lists.
+pub const LEVELS: usize = 3;
+
 /// Tolerance added to the coherence bounds [m]: it covers the first-order map depth's
 /// interpolation error (≤ `COARSE_FACTOR` × `map_tolerance` = 5 µm by default), the
 /// refined depth's error and f32 rounding. Nodes whose first-order depth exceeds it are
 /// classified without the refined or exact depth.
-const BAND_SLACK: f64 = 1e-5;
+const BAND_SLACK: f64 = simd::NORMAL_BELOW as f64;
 /// Relative safety on the motion bound (the map's distance is Lipschitz with a constant
 /// slightly above 1).
 const BAND_LIPSCHITZ: f64 = 1.05;
@@ -519,11 +532,11 @@ impl ContactModel {
             maps,
             tau: c.relaxation_time,
             coherence: c.coherence,
-            d_inner: c.coherence_inner,
-            d_outer: c.coherence_outer,
+            widths: c.coherence_bands,
             blocks,
             kernel,
             max_depth: max_thickness.max(0.005),
+            max_penetration: c.max_penetration,
         })
     }
 
@@ -599,10 +612,21 @@ impl ContactModel {
             return (h.0 <= max_dist).then_some(h);
         }
         let p = state.to_femur(&self.grid.nodes[i].position);
-        if self.surface.distance_lower_bound(&p) > max_dist {
+        if !self.may_be_within(&p, max_dist) {
             return None;
         }
-        self.surface.signed_distance(&p, max_dist)
+        self.surface
+            .signed_distance(&p, max_dist.max(self.max_penetration))
+            .filter(|h| h.0 <= max_dist)
+    }
+
+    /// Whether the signed distance at femur-frame `p` may be at most `threshold`: the
+    /// coarse bound of the unsigned distance rules a point out only when it exceeds both
+    /// `threshold` and `max_penetration` (a point that far from the surface could only be
+    /// inside it by more than the deepest penetration resolved).
+    fn may_be_within(&self, p: &Point3<f64>, threshold: f64) -> bool {
+        let want = (threshold + BAND_SLACK).max(self.max_penetration);
+        self.surface.distance_lower_bound(p, want) <= want
     }
 
     /// The femur-origin height Y [m] at which the femur with rotation `rotation` and
@@ -657,7 +681,7 @@ impl ContactModel {
                     if d.is_nan() {
                         let p = st.to_femur(&self.grid.nodes[i].position);
                         let cap = m.min(0.05);
-                        if self.surface.distance_lower_bound(&p) <= cap {
+                        if self.may_be_within(&p, cap) {
                             if let Some((dp, _)) = self.surface.signed_distance(&p, cap) {
                                 m = m.min(dp);
                             }
@@ -738,120 +762,167 @@ impl ContactModel {
     pub fn detect(&self, state: &FemurState, s: &mut ContactScratch) -> usize {
         s.stats.evaluations += 1;
         s.hits.clear();
-        let x = state.position;
-        let r = state.rotation;
-        let inner_ok =
-            self.coherence && s.inner.valid && self.band_holds(&s.inner, &x, &r, self.d_inner);
-        let outer_ok =
-            self.coherence && s.outer.valid && self.band_holds(&s.outer, &x, &r, self.d_outer);
-        let tested;
-        if inner_ok {
-            let inner = std::mem::take(&mut s.inner);
-            tested = inner.nodes.len();
-            self.scan(state, &inner.nodes, &inner.soa, 0.0, None, None, s);
-            s.inner = inner;
-        } else if outer_ok {
-            s.stats.band_rebuilds += 1;
-            let outer = std::mem::take(&mut s.outer);
-            tested = outer.nodes.len();
-            let mut next = std::mem::take(&mut s.next_inner);
-            next.clear();
-            self.scan(
-                state,
-                &outer.nodes,
-                &outer.soa,
-                self.d_inner,
-                None,
-                Some(&mut next),
-                s,
-            );
-            s.outer = outer;
-            self.set_band(&mut s.inner, next, state);
-            s.next_inner = Vec::new();
+        let (x, r) = (state.position, state.rotation);
+        let level = if self.coherence {
+            (0..LEVELS).find_map(|k| {
+                let b = &s.bands[k];
+                if !b.valid {
+                    return None;
+                }
+                self.band_motion(b, &x, &r, self.widths[k])
+                    .map(|delta| (k, delta))
+            })
         } else {
-            s.stats.full_passes += 1;
-            let mut list = std::mem::take(&mut s.list);
-            list.clear();
-            match &self.blocks {
-                Some(blocks) => self.culled_nodes(state, blocks, &mut list),
-                None => list.extend(0..self.grid.nodes.len() as u32),
-            }
-            tested = list.len();
-            if self.coherence {
-                let mut no = std::mem::take(&mut s.next_outer);
-                let mut ni = std::mem::take(&mut s.next_inner);
-                no.clear();
-                ni.clear();
-                let soa = self.soa.gather(&list);
+            None
+        };
+        let mut next = std::mem::take(&mut s.next);
+        let mut next_d = std::mem::take(&mut s.next_dist);
+        let tested = match level {
+            Some((0, delta)) => {
+                let band = std::mem::take(&mut s.bands[0]);
+                let cache = Some((band.dist.as_slice(), delta));
                 self.scan(
                     state,
-                    &list,
-                    &soa,
-                    self.d_outer,
-                    Some(&mut no),
-                    Some(&mut ni),
+                    &band.nodes,
+                    &band.soa,
+                    cache,
+                    0.0,
+                    &mut [],
+                    &mut [],
                     s,
                 );
-                self.set_band(&mut s.outer, no, state);
-                self.set_band(&mut s.inner, ni, state);
-            } else {
-                let soa = self.soa.gather(&list);
-                self.scan(state, &list, &soa, 0.0, None, None, s);
+                s.bands[0] = band;
+                s.bands[0].nodes.len()
             }
-            s.list = list;
-        }
+            Some((k, delta)) => {
+                // rebuild the lists inside level k from it
+                s.stats.band_rebuilds += 1;
+                let band = std::mem::take(&mut s.bands[k]);
+                for (l, d) in next.iter_mut().zip(next_d.iter_mut()).take(k) {
+                    l.clear();
+                    d.clear();
+                }
+                let cache = Some((band.dist.as_slice(), delta));
+                let w = self.widths[k - 1];
+                self.scan(
+                    state,
+                    &band.nodes,
+                    &band.soa,
+                    cache,
+                    w,
+                    &mut next[..k],
+                    &mut next_d[..k],
+                    s,
+                );
+                s.bands[k] = band;
+                for j in 0..k {
+                    self.set_band(&mut s.bands[j], &mut next[j], &mut next_d[j], state);
+                }
+                s.bands[k].nodes.len()
+            }
+            None => {
+                s.stats.full_passes += 1;
+                let mut list = std::mem::take(&mut s.list);
+                list.clear();
+                let culled = match &self.blocks {
+                    Some(blocks) => {
+                        self.culled_nodes(state, blocks, &mut list);
+                        Some(self.soa.gather(&list))
+                    }
+                    None => {
+                        list.extend(0..self.grid.nodes.len() as u32);
+                        None
+                    }
+                };
+                let soa = culled.as_ref().unwrap_or(&self.soa);
+                if self.coherence {
+                    for (l, d) in next.iter_mut().zip(next_d.iter_mut()) {
+                        l.clear();
+                        d.clear();
+                    }
+                    let w = self.widths[LEVELS - 1];
+                    self.scan(
+                        state,
+                        &list,
+                        soa,
+                        None,
+                        w,
+                        &mut next[..],
+                        &mut next_d[..],
+                        s,
+                    );
+                    for j in 0..LEVELS {
+                        self.set_band(&mut s.bands[j], &mut next[j], &mut next_d[j], state);
+                    }
+                } else {
+                    self.scan(state, &list, soa, None, 0.0, &mut [], &mut [], s);
+                }
+                let n = list.len();
+                s.list = list;
+                n
+            }
+        };
+        s.next = next;
+        s.next_dist = next_d;
         s.stats.nodes_tested += tested as u64;
         tested
     }
 
-    fn band_holds(&self, b: &Band, x: &Vector3<f64>, r: &Matrix3<f64>, width: f64) -> bool {
+    /// The motion bound δ since band `b` was built, if the band still holds.
+    fn band_motion(&self, b: &Band, x: &Vector3<f64>, r: &Matrix3<f64>, width: f64) -> Option<f64> {
         // ‖R − R₀‖₂ = ‖R·R₀ᵀ − I‖₂ = 2·|sin(α/2)|, α the angle of R·R₀ᵀ:
         // 4·sin²(α/2) = 2·(1 − cos α) = 3 − tr(R·R₀ᵀ)
         let tr = (r * b.r0.transpose()).trace();
         let spectral = (3.0 - tr).max(0.0).sqrt();
-        let delta = spectral * b.reach + (x - b.x0).norm();
-        BAND_LIPSCHITZ * delta + BAND_SLACK < width
+        let delta = BAND_LIPSCHITZ * (spectral * b.reach + (x - b.x0).norm());
+        (delta + BAND_SLACK < width).then_some(delta)
     }
 
-    fn set_band(&self, b: &mut Band, nodes: Vec<u32>, state: &FemurState) {
+    /// Make `nodes` (with their distances) the list of band `b` at `state` (the buffers
+    /// are swapped, not freed).
+    fn set_band(
+        &self,
+        b: &mut Band,
+        nodes: &mut Vec<u32>,
+        dist: &mut Vec<f32>,
+        state: &FemurState,
+    ) {
         let x0 = state.position;
-        let reach = nodes
+        b.reach = nodes
             .iter()
             .map(|&i| (self.grid.nodes[i as usize].position.coords - x0).norm())
             .fold(0.0, f64::max);
-        b.soa = self.soa.gather(&nodes);
-        b.nodes = nodes;
+        std::mem::swap(&mut b.nodes, nodes);
+        std::mem::swap(&mut b.dist, dist);
+        self.soa.gather_into(&b.nodes, &mut b.soa);
         b.x0 = x0;
         b.r0 = state.rotation;
-        b.reach = reach;
         b.valid = true;
     }
 
-    /// Evaluate D for `nodes`; push nodes with D ≤ `threshold` into `into_outer` (if
-    /// given, with the outer width) / `into_inner`, and hits (D ≤ 0) into the scratch.
+    /// Evaluate D for `nodes` (D ≤ `threshold` matters): push each node into `into[j]`
+    /// (and its distance into `into_d[j]`) if D ≤ `widths[j]`, and the hits (D ≤ 0) into
+    /// the scratch. `cache`: the nodes' distances when their list was built and the
+    /// motion bound since.
     #[allow(clippy::too_many_arguments)]
     fn scan(
         &self,
         state: &FemurState,
         nodes: &[u32],
         soa: &simd::Soa,
+        cache: Option<(&[f32], f64)>,
         threshold: f64,
-        mut into_outer: Option<&mut Vec<u32>>,
-        mut into_inner: Option<&mut Vec<u32>>,
+        into: &mut [Vec<u32>],
+        into_d: &mut [Vec<f32>],
         s: &mut ContactScratch,
     ) {
-        let d_outer = self.d_outer;
-        let d_inner = self.d_inner;
+        let widths = self.widths;
         let mut record =
             |i: u32, d: f64, hits: &mut Vec<(u32, f64, Vector3<f64>)>, n: Option<Vector3<f64>>| {
-                if let Some(o) = into_outer.as_deref_mut() {
-                    if d <= d_outer {
-                        o.push(i);
-                    }
-                }
-                if let Some(inn) = into_inner.as_deref_mut() {
-                    if d <= d_inner {
-                        inn.push(i);
+                for ((list, dl), w) in into.iter_mut().zip(into_d.iter_mut()).zip(widths) {
+                    if d <= w {
+                        list.push(i);
+                        dl.push(d as f32);
                     }
                 }
                 if d <= 0.0 {
@@ -869,8 +940,32 @@ impl ContactModel {
                 for (k, &i) in nodes.iter().enumerate() {
                     let d32 = depth.d[k];
                     if d32.is_nan() {
-                        // the map cannot say: exact distance
-                        if let Some((d, n)) = self.exact_for(i, state, threshold, &mut s.stats) {
+                        // the map cannot say: the coarse bound of the unsigned distance
+                        // first. Beyond max_penetration the node cannot be inside, so the
+                        // bound alone places it in the lists (D ≥ bound: a superset) and
+                        // it is no contact; nearer, the exact distance decides.
+                        let want = threshold + BAND_SLACK;
+                        if let Some((dist, delta)) = cache {
+                            // the distance cannot have dropped by more than δ since (the
+                            // slack covers a first-order map value recorded at the build)
+                            let lo = dist[k] as f64 - delta - BAND_SLACK;
+                            if lo > want {
+                                continue;
+                            }
+                            if lo > BAND_SLACK {
+                                record(i, lo, &mut s.hits, None);
+                                continue;
+                            }
+                        }
+                        let p = state.to_femur(&self.grid.nodes[i as usize].position);
+                        let cap = want.max(self.max_penetration);
+                        let lb = self.surface.distance_lower_bound(&p, cap);
+                        if lb > cap {
+                            continue;
+                        }
+                        if lb > self.max_penetration {
+                            record(i, lb, &mut s.hits, None);
+                        } else if let Some((d, n)) = self.exact_query(&p, threshold, &mut s.stats) {
                             record(i, d, &mut s.hits, Some(n));
                         }
                         continue;
@@ -933,13 +1028,23 @@ impl ContactModel {
         stats: &mut DetectionStats,
     ) -> Option<(f64, Vector3<f64>)> {
         let p = state.to_femur(&self.grid.nodes[i as usize].position);
-        if self.surface.distance_lower_bound(&p) > threshold + BAND_SLACK {
+        if !self.may_be_within(&p, threshold) {
             return None;
         }
+        self.exact_query(&p, threshold, stats)
+    }
+
+    /// Exact signed distance at femur-frame `p` if within `threshold` (else None).
+    fn exact_query(
+        &self,
+        p: &Point3<f64>,
+        threshold: f64,
+        stats: &mut DetectionStats,
+    ) -> Option<(f64, Vector3<f64>)> {
         stats.exact_queries += 1;
         let (d, n) = self
             .surface
-            .signed_distance(&p, threshold.max(0.0) + self.max_depth)?;
+            .signed_distance(p, threshold.max(0.0) + self.max_depth)?;
         (d <= threshold).then_some((d, n))
     }
 
@@ -958,7 +1063,7 @@ impl ContactModel {
             lo = lo.inf(&g);
             hi = hi.sup(&g);
         }
-        let m = self.d_outer + BAND_SLACK;
+        let m = self.widths[LEVELS - 1] + BAND_SLACK;
         lo -= Vector3::repeat(m);
         hi += Vector3::repeat(m);
         for bl in blocks {

@@ -44,14 +44,23 @@ impl Soa {
 
     /// The entries `idx` of `self`, in that order.
     pub fn gather(&self, idx: &[u32]) -> Soa {
-        let mut s = Soa {
-            x: idx.iter().map(|&i| self.x[i as usize]).collect(),
-            y: idx.iter().map(|&i| self.y[i as usize]).collect(),
-            z: idx.iter().map(|&i| self.z[i as usize]).collect(),
-            len: idx.len(),
-        };
-        s.pad();
+        let mut s = Soa::default();
+        self.gather_into(idx, &mut s);
         s
+    }
+
+    /// The entries `idx` of `self` into `out`, reusing its buffers.
+    pub fn gather_into(&self, idx: &[u32], out: &mut Soa) {
+        for (dst, src) in [
+            (&mut out.x, &self.x),
+            (&mut out.y, &self.y),
+            (&mut out.z, &self.z),
+        ] {
+            dst.clear();
+            dst.extend(idx.iter().map(|&i| src[i as usize]));
+        }
+        out.len = idx.len();
+        out.pad();
     }
 
     /// Number of points (without padding).
@@ -65,10 +74,15 @@ impl Soa {
     }
 }
 
+/// Depth below which the kernel also computes the normal [m]: the contact model's band
+/// slack, under which a node may be in contact.
+pub const NORMAL_BELOW: f32 = 1e-5;
+
 /// The kernel's per-node output (f32, same order as the node list, padded): first-order
 /// depth `d` (NaN where the maps cannot answer), the femur's outward normal (femur
-/// frame) and `g` — the interpolated `e·n`, negative when a corner of the node's cell is
-/// coarse (the depth is then only good for band membership).
+/// frame; only meaningful where `d ≤` [`NORMAL_BELOW`]) and `g` — the interpolated
+/// `e·n`, negative when a corner of the node's cell is coarse (the depth is then only
+/// good for band membership).
 #[derive(Debug, Clone, Default)]
 pub struct Depths {
     /// First-order signed distance [m].
@@ -266,13 +280,19 @@ fn scalar(
         };
         let r = lerp(0, false);
         let g = lerp(1, true);
-        let rth = lerp(2, false);
-        let rz = lerp(3, false);
         let gmin = v[c[0] + 1]
             .min(v[c[1] + 1])
             .min(v[c[2] + 1])
             .min(v[c[3] + 1]);
-        out.d[n] = (rho - r) * g;
+        let d = (rho - r) * g;
+        out.d[n] = d;
+        out.g[n] = if gmin > 0.0 { g } else { -g };
+        // the normal only where the node may be in contact
+        if d.is_nan() || d > NORMAL_BELOW {
+            continue;
+        }
+        let rth = lerp(2, false);
+        let rz = lerp(3, false);
         let inv = 1.0 / rho;
         let (e0, e1) = (ex * inv, ey * inv);
         let (nx, ny, nzz) = (e0 - rth * e1, e1 + rth * e0, -rz);
@@ -280,7 +300,6 @@ fn scalar(
         out.nx[n] = nx * l;
         out.ny[n] = ny * l;
         out.nz[n] = nzz * l;
-        out.g[n] = if gmin > 0.0 { g } else { -g };
     }
 }
 
@@ -319,6 +338,7 @@ mod avx2 {
         let eps = set(1e-3);
         let nan = set(f32::NAN);
         let sign = set(-0.0);
+        let near = set(super::NORMAL_BELOW);
         let nzv = _mm256_set1_epi32(k.nz);
         // vertex records are 4 f32 (r, g, r_θ/r, r_z): element index 4·vertex
         let four = _mm256_set1_epi32(4);
@@ -399,26 +419,30 @@ mod avx2 {
             // g's sign bit marks coarse vertices; the depth uses |g|
             let abs = |v: __m256| _mm256_andnot_ps(sign, v);
             let gg = lerp((abs(g00), abs(g01), abs(g10), abs(g11)));
-            let rth = lerp(corners(2));
-            let rz = lerp(corners(3));
             let d = _mm256_mul_ps(_mm256_sub_ps(rho, rr), gg);
             let d = _mm256_blendv_ps(nan, d, ok);
-            // the normal e − (r_θ/r)·e_θ − r_z·ẑ, e_θ = (e_y, −e_x)
-            let inv = _mm256_div_ps(one, rho);
-            let (e0, e1) = (_mm256_mul_ps(ex, inv), _mm256_mul_ps(ey, inv));
-            let nx = _mm256_fnmadd_ps(rth, e1, e0);
-            let ny = _mm256_fmadd_ps(rth, e0, e1);
-            let nzz = _mm256_sub_ps(zero, rz);
-            let l2 = _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
-            let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
             // precise (all corners g > 0): +g, else −g
             let precise = _mm256_cmp_ps::<_CMP_GT_OQ>(gmin, zero);
             let gs = _mm256_blendv_ps(_mm256_or_ps(gg, sign), gg, precise);
             _mm256_storeu_ps(out.d.as_mut_ptr().add(n), d);
-            _mm256_storeu_ps(out.nx.as_mut_ptr().add(n), _mm256_mul_ps(nx, l));
-            _mm256_storeu_ps(out.ny.as_mut_ptr().add(n), _mm256_mul_ps(ny, l));
-            _mm256_storeu_ps(out.nz.as_mut_ptr().add(n), _mm256_mul_ps(nzz, l));
             _mm256_storeu_ps(out.g.as_mut_ptr().add(n), gs);
+            // the normal only where a lane may be in contact
+            let cand = _mm256_cmp_ps::<_CMP_LE_OQ>(d, near);
+            if _mm256_movemask_ps(cand) != 0 {
+                let rth = lerp(corners(2));
+                let rz = lerp(corners(3));
+                // e − (r_θ/r)·e_θ − r_z·ẑ, e_θ = (e_y, −e_x)
+                let inv = _mm256_div_ps(one, rho);
+                let (e0, e1) = (_mm256_mul_ps(ex, inv), _mm256_mul_ps(ey, inv));
+                let nx = _mm256_fnmadd_ps(rth, e1, e0);
+                let ny = _mm256_fmadd_ps(rth, e0, e1);
+                let nzz = _mm256_sub_ps(zero, rz);
+                let l2 = _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
+                let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
+                _mm256_storeu_ps(out.nx.as_mut_ptr().add(n), _mm256_mul_ps(nx, l));
+                _mm256_storeu_ps(out.ny.as_mut_ptr().add(n), _mm256_mul_ps(ny, l));
+                _mm256_storeu_ps(out.nz.as_mut_ptr().add(n), _mm256_mul_ps(nzz, l));
+            }
             n += 8;
         }
     }

@@ -21,8 +21,9 @@ pub trait FemurSurface: Send + Sync {
     /// larger than any possible penetration.
     fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)>;
 
-    /// A cheap lower bound of `|D|` at `p` [m] (0 if unknown), for culling.
-    fn distance_lower_bound(&self, _p: &Point3<f64>) -> f64 {
+    /// A cheap lower bound of `|D|` at `p` [m] (0 if unknown), for culling; it may stop
+    /// improving the bound once it exceeds `want`.
+    fn distance_lower_bound(&self, _p: &Point3<f64>, _want: f64) -> f64 {
         0.0
     }
 
@@ -87,8 +88,8 @@ impl FemurSurface for MeshSurface {
         Some((d, n))
     }
 
-    fn distance_lower_bound(&self, p: &Point3<f64>) -> f64 {
-        self.lb.lower_bound(p)
+    fn distance_lower_bound(&self, p: &Point3<f64>, want: f64) -> f64 {
+        self.lb.lower_bound(p, want)
     }
 
     fn bounds(&self) -> Bounds {
@@ -157,7 +158,7 @@ impl LowerBoundGrid {
         }
     }
 
-    fn lower_bound(&self, p: &Point3<f64>) -> f64 {
+    fn lower_bound(&self, p: &Point3<f64>, want: f64) -> f64 {
         let out = self.outer.distance(p);
         if out > 0.0 {
             return out;
@@ -169,12 +170,21 @@ impl LowerBoundGrid {
             idx(f.y, self.n[1]),
             idx(f.z, self.n[2]),
         );
-        let mut lb: f64 = 0.0;
-        for c in 0..8 {
+        let bound = |c: usize| {
             let (a, b, e) = (i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
             let dc = self.d[(a * self.n[1] + b) * self.n[2] + e] as f64;
             let corner = self.origin + Vector3::new(a as f64, b as f64, e as f64) * self.cell;
-            lb = lb.max(dc - (p - corner).norm());
+            dc - (p - corner).norm()
+        };
+        // the nearest corner first: usually enough to rule the point out
+        let near = |v: f64, i: usize| usize::from(v - i as f64 > 0.5);
+        let c0 = near(f.x, i) | (near(f.y, j) << 1) | (near(f.z, k) << 2);
+        let mut lb = bound(c0).max(0.0);
+        if lb > want {
+            return lb;
+        }
+        for c in 0..8 {
+            lb = lb.max(bound(c));
         }
         lb
     }

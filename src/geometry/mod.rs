@@ -448,10 +448,11 @@ fn process(
     Ok((mesh, rep))
 }
 
-/// Remove facets that cannot touch the partner (paper §5.3). Femur: a facet stays if at
-/// some flexion angle in `[flexion_min, flexion_max]` it faces down (its normal makes
-/// less than 84° with −Y) and a ray from it toward −Y leaves the component without
-/// hitting it. Insert: a facet stays if it faces up (n_Y > 0.1) and a ray from it
+/// Remove facets that cannot touch the partner (paper §5.3). Femur: a facet stays if it
+/// faces away from the femur origin (`n·c > 0.2·|c|`, c its centroid) and at some
+/// flexion angle in
+/// `[flexion_min, flexion_max]` it faces down (its normal makes less than 84° with −Y)
+/// and a ray from it toward −Y leaves the component without hitting it. Insert: a facet stays if it faces up (n_Y > 0.1) and a ray from it
 /// toward +Y leaves the insert. Returns the number removed.
 fn remove_cannot_touch(mesh: &mut Mesh, part: Part, g: &GeometryParams) -> usize {
     let Some(tm) = mesh.to_parry() else { return 0 };
@@ -471,6 +472,10 @@ fn remove_cannot_touch(mesh: &mut Mesh, part: Part, g: &GeometryParams) -> usize
             let c = mesh.centroid(i);
             match part {
                 Part::Insert => n.y > 0.1 && escapes(&c, &n, &Vector3::y()),
+                // the articular surface faces away from the femur origin (its normal within
+                // ~78° of the radial direction); inner faces, the bone side and the ends of
+                // a component face elsewhere
+                Part::Femur if n.dot(&c.coords) <= 0.2 * c.coords.norm() => false,
                 Part::Femur => {
                     let steps = (((g.flexion_max - g.flexion_min) / 0.1745).ceil() as usize).max(1);
                     (0..=steps).any(|k| {
