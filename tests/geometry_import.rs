@@ -290,3 +290,31 @@ fn gc6_implant_loads_in_the_knee_sim_frame() {
     p.geometry.stl_frame = StlFrame::AsIs;
     assert!(Implant::from_params(&p).is_ok());
 }
+
+#[test]
+fn frame_and_unit_parameters_parse_by_their_documented_names() {
+    let p = Params::default();
+    let v = |s: &str| serde_yaml_ng::Value::String(s.into());
+    assert_eq!(
+        p.with("geometry.stl_frame", v("rotate_y_180"))
+            .unwrap()
+            .geometry
+            .stl_frame,
+        StlFrame::RotateY180
+    );
+    assert_eq!(
+        p.with("geometry.stl_frame", v("mirror_x"))
+            .unwrap()
+            .geometry
+            .stl_frame,
+        StlFrame::MirrorX
+    );
+    assert_eq!(
+        p.with("geometry.stl_units", v("mm"))
+            .unwrap()
+            .geometry
+            .stl_units,
+        StlUnits::Millimetres
+    );
+    assert!(p.with("geometry.stl_units", v("inch")).is_err());
+}

@@ -46,8 +46,25 @@
 //! depth, which on the (convex) condyles never exceeds the true distance by more than its
 //! interpolation error; the margin covers that.
 //!
+//! Nodes the maps cannot answer (outside the mapped angles, next to the boundary of a cut
+//! mesh, at creases of a faceted one) use the exact distance unless a coarse grid of
+//! distance lower bounds rules them out; penetrations deeper than
+//! `contact.max_penetration` (1 mm) are not resolved there.
+//!
 //! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
 //! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
+//! With coherence on, full passes are rare and the femur's box covers the plateau, so it
+//! buys little (as PERF_NOTES found); it is there for the paper's configuration.
+//!
+//! # Stages
+//! [`ContactModel::evaluate`] runs, on a [`ContactScratch`] (coherence lists and
+//! buffers, reused without allocation):
+//! 1. [`ContactModel::detect`] — the nodes with D ≤ 0, with the femur normal;
+//! 2. [`ContactModel::pressures`] — Q_F, U, Ḋ, u_t, σ; the per-condyle normal
+//!    resultants, area, centre of pressure, max pressure and node count; nodes with
+//!    σ > 0 become [`NodeContact`]s ([`ContactScratch::contacts`]);
+//! 3. [`ContactModel::friction`] — the [`FrictionStage`]'s traction at each contact node;
+//! 4. [`ContactModel::resultants`] — friction force and moment per condyle, totals.
 //!
 //! # Use
 //! ```no_run
@@ -55,9 +72,19 @@
 //! let params = knee_sim::Params::default();
 //! let model = ContactModel::from_params(&params)?;
 //! let mut scratch = model.scratch();
-//! let state = model.rest_state();
+//! // the femur pressed 0.1 mm into the insert from its resting pose, moving down at 1 mm/s
+//! let rest = model.rest_state();
+//! let state = FemurState::from_euler(
+//!     rest.position - nalgebra::Vector3::new(0.0, 1e-4, 0.0),
+//!     nalgebra::Vector3::zeros(),                  // φ, θ, ψ
+//!     nalgebra::Vector3::new(0.0, -1e-3, 0.0),     // Ẋ
+//!     nalgebra::Vector3::zeros(),                  // q̇
+//! );
 //! let r = model.evaluate(&state, &mut scratch, &mut NoFriction);
-//! println!("{} N", r.force.y);
+//! println!("{:.0} N, medial {:.0} N", r.force.y, r.condyles[0].force.y);
+//! for n in scratch.contacts() {
+//!     let _ = (n.index, n.position, n.pressure, n.slip_velocity, n.traction, n.area);
+//! }
 //! # Ok::<(), knee_sim::Error>(())
 //! ```
 

@@ -82,6 +82,7 @@ pub enum StlFrame {
     #[default]
     AsIs,
     /// (x, y, z) → (−x, y, −z): files with anterior = −x (GC6, OpenSim-JAM).
+    #[serde(rename = "rotate_y_180")]
     RotateY180,
     /// (x, y, z) → (−x, y, z), winding reversed: the mirror image.
     MirrorX,
