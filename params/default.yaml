@@ -40,8 +40,8 @@ knee_sim:
     contact:
       block_cull: false                  # Skip 4×3 blocks of nodes outside the femur's bounding box in full passes
       coherence: true                    # Test only a band of nodes near the last contact patch
-      coherence_inner: 0.0001            # m, Width of the inner band
-      coherence_outer: 0.001             # m, Width of the outer list
+      coherence_bands: [0.0001, 0.0006, 0.003]  # m, widths of the nested coherence node lists, innermost first
+      max_penetration: 0.001      # m, deepest penetration resolved where the height maps cannot answer
       detection: height_map              # Penetration computation, `height_map` or `exact`
       map_angle_max: 2.0943951023931953  # rad, Largest ray angle of the height maps
       map_angle_min: -1.0471975511965976 # rad, Smallest ray angle of the height maps, from −y toward posterior
