@@ -107,7 +107,13 @@ fn independent_readers_decode_a_simulate_run_and_agree_with_knee_sim() {
         }
         let p = s["last_pose"].as_array().unwrap();
         let p: Vec<f64> = p.iter().map(|v| v.as_f64().unwrap()).collect();
-        assert_eq!(p, vec![last.x, last.y, last.z], "{reader} last pose");
+        // exact but for serde_json's last-ulp float parsing
+        for (a, b) in p.iter().zip([last.x, last.y, last.z]) {
+            assert!(
+                (a - b).abs() <= 1e-15 * b.abs().max(1e-3),
+                "{reader} last pose {p:?}"
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
