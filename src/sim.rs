@@ -402,7 +402,6 @@ pub struct EfContact {
     /// The static contact model.
     pub model: ContactModel,
     scratch: ContactScratch,
-    pose: Option<FemurKinematics>,
 }
 
 impl EfContact {
@@ -414,11 +413,7 @@ impl EfContact {
     /// Use a contact model built elsewhere (tests: analytic surfaces, flat grids).
     pub fn new(model: ContactModel) -> EfContact {
         let scratch = model.scratch();
-        EfContact {
-            model,
-            scratch,
-            pose: None,
-        }
+        EfContact { model, scratch }
     }
 }
 
@@ -464,7 +459,6 @@ impl ContactStage for EfContact {
             friction.traction(&n.slip_velocity, n.pressure, &cx)
         };
         let res = self.model.evaluate(&state, &mut self.scratch, &mut stage);
-        self.pose = Some(*pose);
         for (o, c) in out.iter_mut().zip(&res.condyles) {
             *o = CondyleResult {
                 force: c.force,
