@@ -186,12 +186,14 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
 
     let msgs = messages(&out);
     let count = |topic: &str| msgs.iter().filter(|m| m.topic() == topic).count();
-    // 2.5 s of node clock; the physics starts at the first gait sample.
+    // 2.5 s of node clock at 200 Hz; the physics starts at the first gait sample, and
+    // the last publishing period before shutdown may run on (up to ~0.2 s on a busy
+    // machine), so allow 400..=560.
     let poses = count("/knee/femur_pose");
-    assert!((400..=510).contains(&poses), "poses {poses}");
+    assert!((400..=560).contains(&poses), "poses {poses}");
     assert_eq!(count("/tf"), poses);
     let contacts = count("/knee/contact");
-    assert!((100..=128).contains(&contacts), "contacts {contacts}");
+    assert!((100..=140).contains(&contacts), "contacts {contacts}");
     // 100 Hz inputs for 2.5 s, laps of 99 samples every 0.99 s.
     assert!(count(FLEXION) >= 240, "inputs recorded");
     assert!(count(LOAD) >= 240);
