@@ -350,8 +350,9 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             break;
         }
     }
-    // Give reliable readers a moment to acknowledge the last samples.
-    std::thread::sleep(Duration::from_millis(200));
+    // Give reliable readers time to receive and acknowledge the last samples before the
+    // writers go (200 ms lost the last pose now and then on a busy machine).
+    std::thread::sleep(Duration::from_millis(1000));
     drop(writers);
     drop(clock_pub);
     drop(node);
