@@ -7,35 +7,16 @@
 //! root (made by `launch_scripts/setup_venv.sh`). Without it the tests print a note and
 //! pass, unless `CI=true`, where they fail.
 
+mod python_support;
 mod record_support;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use knee_sim::msgs::std_msgs::Float64;
 use knee_sim::record::{self, Qos, RecordOptions, Recorder};
+use python_support::python;
 use record_support::*;
-
-fn python() -> Option<PathBuf> {
-    let py = std::env::var_os("KNEE_SIM_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    if py.exists() {
-        return Some(py);
-    }
-    let msg = format!(
-        "no Python reader interpreter at {} (set KNEE_SIM_PYTHON, or run \
-         launch_scripts/setup_venv.sh)",
-        py.display()
-    );
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("{msg}");
-    }
-    // Straight to stderr, past the test harness's capture, so the note is seen.
-    use std::io::Write;
-    let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
-    None
-}
 
 /// Run `tests/python/<script>` with `args`; panics with its output unless it succeeds.
 fn run(py: &Path, script: &str, args: &[&Path]) -> String {

@@ -6,24 +6,14 @@
 //! The interpreter is `$KNEE_SIM_PYTHON`, default `.venv/bin/python`; without it the
 //! test prints a note and passes, unless `CI=true`, where it fails.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+
+mod python_support;
 
 use knee_sim::msgs::geometry_msgs::PoseStamped;
 use knee_sim::record::Reader;
-
-fn python() -> Option<PathBuf> {
-    let py = std::env::var_os("KNEE_SIM_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    if py.exists() {
-        return Some(py);
-    }
-    let msg = format!("no Python reader interpreter at {}", py.display());
-    assert!(std::env::var("CI").map_or(true, |v| v != "true"), "{msg}");
-    eprintln!("SKIPPED: {msg} (run launch_scripts/setup_venv.sh)");
-    None
-}
+use python_support::python;
 
 fn knee_sim(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
