@@ -350,9 +350,20 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             break;
         }
     }
-    // Give reliable readers time to receive and acknowledge the last samples before the
-    // writers go (200 ms lost the last pose now and then on a busy machine).
-    std::thread::sleep(Duration::from_millis(1000));
+    // Reliable readers must have acknowledged the last samples before the writers go
+    // (a fixed linger of 200 ms, later 1 s, lost the last pose now and then on a busy
+    // machine). Best-effort writers return at once; a reader that never acknowledges
+    // costs at most ACK_WAIT in all.
+    const ACK_WAIT: Duration = Duration::from_secs(5);
+    let ack_deadline = Instant::now() + ACK_WAIT;
+    for w in writers.values() {
+        let left = ack_deadline.saturating_duration_since(Instant::now());
+        let _ = w.le.wait_for_acknowledgments(left);
+        if let Some(be) = &w.be {
+            let left = ack_deadline.saturating_duration_since(Instant::now());
+            let _ = be.wait_for_acknowledgments(left);
+        }
+    }
     drop(writers);
     drop(clock_pub);
     drop(node);
