@@ -143,6 +143,11 @@ pub trait ContactStage: Send {
     /// What the wear code needs of every grid node (position, area, thickness,
     /// compartment), in grid order.
     fn wear_nodes(&self) -> Vec<WearNode>;
+    /// Cumulative detection counters (full passes, list rebuilds, exact queries, nodes
+    /// tested), if the stage keeps them.
+    fn detection_stats(&self) -> Option<crate::contact::DetectionStats> {
+        None
+    }
 }
 
 /// Per-component error scales of the integrator (see the module docs).
@@ -508,6 +513,10 @@ impl ContactStage for EfContact {
                 },
             })
             .collect()
+    }
+
+    fn detection_stats(&self) -> Option<crate::contact::DetectionStats> {
+        Some(self.scratch.stats())
     }
 }
 

@@ -266,6 +266,7 @@ fn summary_json(
             "min_step_hits": st.min_step_hits,
             "evaluations": st.evaluations,
         },
+        "detection": sim.contact.as_ref().and_then(|c| c.detection_stats()),
         "peak": {
             "medial_force_n": peak(|c| c.peak_medial_force_n),
             "lateral_force_n": peak(|c| c.peak_lateral_force_n),

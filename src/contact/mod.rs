@@ -372,7 +372,7 @@ impl FrictionStage for NoFriction {
 }
 
 /// Counters of the detection work (cumulative over a scratch's life).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct DetectionStats {
     /// Evaluations.
     pub evaluations: u64,
@@ -385,6 +385,8 @@ pub struct DetectionStats {
     pub exact_queries: u64,
     /// Nodes evaluated in total.
     pub nodes_tested: u64,
+    /// Of those, nodes evaluated by list rebuilds and full passes.
+    pub nodes_rebuilt: u64,
 }
 
 /// A list of nodes valid near a reference pose.
@@ -892,6 +894,9 @@ impl ContactModel {
         s.next = next;
         s.next_dist = next_d;
         s.stats.nodes_tested += tested as u64;
+        if !matches!(level, Some((0, _))) {
+            s.stats.nodes_rebuilt += tested as u64;
+        }
         tested
     }
 
