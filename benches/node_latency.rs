@@ -1,12 +1,29 @@
-//! Benchmark of the ROS 2 node's plumbing (prints figures; not a timed test):
-//! latency from an input message to the first pose reflecting it (a pose whose stamp is
-//! at or after the input's stamp), p50 and p99, and the sustained real-time factor at
-//! the default rates. The physics is the spring-mass TEST DOUBLE (the real physics'
-//! cost comes on top). Opens DDS participants: run inside the namespace:
+//! Benchmark of the ROS 2 node (prints figures; not a timed test). A peer in the same
+//! process publishes flexion and load at 100 Hz (the built-in gait, stamped with the wall
+//! clock at sending) and subscribes to the pose; the node runs at its default rates
+//! (pose 200 Hz, pressures 50 Hz). Two physics are measured in turn:
 //!
-//!     launch_scripts/netns.sh cargo bench --bench node_latency
+//! * `mock` — the spring-mass TEST DOUBLE: the node's plumbing alone;
+//! * `sim` — the real physics at the default contact mesh (h = 0.4 mm), B2, ligaments.
 //!
-//! Pin to one core with `taskset -c 0` in front of cargo for the one-core figure.
+//! Printed for each: the latency from sending an input to receiving the first pose that
+//! reflects it, p50 and p99, by two definitions —
+//!
+//! * **computed with it**: the first pose stamped after the previous input's stamp. The
+//!   node never integrates past the newest input, so that pose is the first one whose
+//!   integration used the new sample (loads are interpolated between samples);
+//! * **at or after its stamp**: the first pose stamped at or after the input's own stamp
+//!   (the whole interval up to the input integrated); this includes waiting for the next
+//!   pose instant and, when that instant lies past the input, for the next input;
+//!
+//! and the sustained real-time factor (simulated s / wall s of the run), the physics'
+//! compute capacity (simulated s / s spent in the physics), the poses received and the
+//! overruns (increments that took longer than the time they simulated). Opens DDS
+//! participants: run inside the namespace:
+//!
+//!     launch_scripts/netns.sh cargo bench --bench node_latency [-- mock|sim]
+//!
+//! Pin to one core with `taskset -c 0` after netns.sh for the one-core figure.
 
 #[path = "../tests/common/mock_physics.rs"]
 mod mock_physics;
@@ -15,11 +32,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use knee_sim::gait::Gait;
 use knee_sim::msgs::builtin_interfaces::Time;
 use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
 use knee_sim::msgs::std_msgs::{Float64, Header};
 use knee_sim::node::clock::wall_now_ns;
+use knee_sim::node::physics::NodePhysics;
 use knee_sim::node::ros_types::{ros_default, type_name};
+use knee_sim::node::sim_physics::SimPhysics;
 use knee_sim::node::{netns, NodeConfig};
 use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
 
@@ -31,15 +51,36 @@ fn main() {
     let secs: f64 = std::env::var("NODE_BENCH_SECONDS")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(6.0);
-    let domain = 70;
-    let mut cfg = NodeConfig::new(knee_sim::Params::default());
+        .unwrap_or(8.0);
+    let wanted: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a == "mock" || a == "sim")
+        .collect();
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "node_latency: default rates (pose 200 Hz, pressure 50 Hz), inputs 100 Hz, {secs} s per run; load average {}",
+        load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+    );
+    for (k, kind) in ["mock", "sim"].iter().enumerate() {
+        if !wanted.is_empty() && !wanted.iter().any(|w| w == kind) {
+            continue;
+        }
+        run(kind, 70 + k as u16, secs);
+    }
+}
+
+fn run(kind: &str, domain: u16, secs: f64) {
+    let params = knee_sim::Params::default();
+    let gait = Gait::builtin(&params.gait).expect("built-in gait");
+    let physics: Box<dyn NodePhysics> = match kind {
+        "mock" => Box::new(mock_physics::MockPhysics::new()),
+        _ => Box::new(SimPhysics::new(&params).expect("default model")),
+    };
+    let mut cfg = NodeConfig::new(params);
     cfg.domain_id = domain;
     cfg.stdout_logs = false;
     let stop = cfg.stop.clone();
-    let node = std::thread::spawn(move || {
-        knee_sim::node::run(cfg, Box::new(mock_physics::MockPhysics::new()))
-    });
+    let node = std::thread::spawn(move || knee_sim::node::run(cfg, physics));
 
     let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
     let mut peer = ctx
@@ -68,20 +109,23 @@ fn main() {
         .unwrap();
     std::thread::sleep(Duration::from_millis(800));
 
-    // Inputs at 100 Hz; remember (stamp, wall instant) of each load.
+    // Inputs at 100 Hz from the built-in gait; remember (stamp, wall instant) of each.
     let sent: Arc<Mutex<Vec<(i64, Instant)>>> = Arc::new(Mutex::new(Vec::new()));
     let running = Arc::new(AtomicBool::new(true));
     let (s2, r2) = (sent.clone(), running.clone());
     let feeder = std::thread::spawn(move || {
-        let mut next = Instant::now();
+        let start = Instant::now();
+        let mut next = start;
         while r2.load(Ordering::SeqCst) {
             let ns = wall_now_ns();
-            let _ = fp.publish(Float64 { data: 0.4 });
+            let g = gait.at(start.elapsed().as_secs_f64());
+            let _ = fp.publish(Float64 { data: g.flexion });
             let mut w = WrenchStamped {
                 header: Header::new(Time::from_nanos(ns), "tibia"),
                 ..Default::default()
             };
-            w.wrench.force.y = -800.0;
+            w.wrench.force = g.force.into();
+            w.wrench.torque = g.moment.into();
             let _ = lp.publish(w);
             s2.lock().unwrap().push((ns, Instant::now()));
             next += Duration::from_millis(10);
@@ -102,23 +146,43 @@ fn main() {
     let summary = node.join().unwrap().expect("node");
 
     let sent = sent.lock().unwrap().clone();
-    let mut lat: Vec<f64> = Vec::new();
-    for (stamp, at) in sent.iter().skip(50) {
-        if let Some((_, arr)) = arrivals.iter().find(|(s, _)| s >= stamp) {
-            lat.push(arr.duration_since(*at).as_secs_f64() * 1e3);
+    let (mut computed, mut at_stamp) = (Vec::new(), Vec::new());
+    // skip the first second (discovery, start-up)
+    for w in sent.windows(2).skip(100) {
+        let ((prev, _), (stamp, at)) = (w[0], w[1]);
+        let ms = |arr: &Instant| arr.saturating_duration_since(at).as_secs_f64() * 1e3;
+        if let Some((_, arr)) = arrivals.iter().find(|(s, _)| *s > prev) {
+            computed.push(ms(arr));
+        }
+        if let Some((_, arr)) = arrivals.iter().find(|(s, _)| *s >= stamp) {
+            at_stamp.push(ms(arr));
         }
     }
-    lat.sort_by(f64::total_cmp);
-    let pct = |p: f64| lat[((lat.len() as f64 - 1.0) * p).round() as usize];
-    println!("node_latency (test-double physics, default rates: pose 200 Hz, pressure 50 Hz; inputs 100 Hz)");
+    let pct = |v: &mut Vec<f64>, p: f64| {
+        v.sort_by(f64::total_cmp);
+        v.get(((v.len().max(1) as f64 - 1.0) * p).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    let what = match kind {
+        "mock" => "test-double physics",
+        _ => "real physics, h = 0.4 mm, B2, ligaments",
+    };
+    println!("[{kind}] {what}");
     println!(
-        "  input -> first pose reflecting it: p50 {:.2} ms, p99 {:.2} ms ({} samples)",
-        pct(0.5),
-        pct(0.99),
-        lat.len()
+        "  input -> first pose computed with it:  p50 {:.2} ms, p99 {:.2} ms ({} samples)",
+        pct(&mut computed, 0.5),
+        pct(&mut computed, 0.99),
+        computed.len()
     );
     println!(
-        "  sustained real-time factor {:.4} ({:.2} s simulated in {:.2} s); physics compute capacity {:.0}x real time",
+        "  input -> first pose at/after its stamp: p50 {:.2} ms, p99 {:.2} ms ({} samples)",
+        pct(&mut at_stamp, 0.5),
+        pct(&mut at_stamp, 0.99),
+        at_stamp.len()
+    );
+    println!(
+        "  sustained real-time factor {:.4} ({:.2} s simulated in {:.2} s); physics compute capacity {:.2}x real time",
         summary.sim_time / summary.wall_time,
         summary.sim_time,
         summary.wall_time,

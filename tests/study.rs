@@ -805,7 +805,7 @@ fn steady_state_cycles_and_progress() {
     for r in &run.results {
         let o = r.output().unwrap();
         assert_eq!(o.cycles.len(), 3, "1e-4, 1e-5, 1e-6 m");
-        assert!(s.cycles.reached_steady(&o.cycles));
+        assert_eq!(s.cycles.reached_steady(&o.cycles), Some(true));
     }
     // a threshold never met stops at max and is reported as not steady
     let s = load(
@@ -817,7 +817,7 @@ fn steady_state_cycles_and_progress() {
     let run = study::run_cases(&s, &AnalyticDouble::new(), &quiet(1));
     let o = run.results[0].output().unwrap();
     assert_eq!(o.cycles.len(), 4);
-    assert!(!s.cycles.reached_steady(&o.cycles));
+    assert_eq!(s.cycles.reached_steady(&o.cycles), Some(false));
     let files = study::write_report(&s, &run, &d.join("out")).unwrap();
     let md = std::fs::read_to_string(files.report).unwrap();
     assert!(md.contains("ok (not steady)"), "{md}");

@@ -11,7 +11,7 @@ overrides:
   friction.model: A1
   friction.v0: 0.005               # m/s
   wear.cycles: 5000000.0
-cycles: 3
+cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # steady: the femur trajectory changes < 50 µm cycle to cycle
 cases:
   - sweep:
       friction.mu_c: [0.2, 0.1, 0.05, 0.0]

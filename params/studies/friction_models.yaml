@@ -16,7 +16,7 @@ overrides:
   friction.v0: 0.001               # m/s (1 mm/s)
   friction.xi: 10.0                # s/m
   friction.chi: 1.1764705882352942 # μ_s/μ_c = 0.1/0.085 for B2, B3
-cycles: 3                          # or {until_steady: 1.0e-5, min: 3, max: 10} (m)
+cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # steady: the femur trajectory changes < 50 µm cycle to cycle
 cases:
   - sweep:
       friction.model: [A1, A2, A3, B1, B2, B3, C1]

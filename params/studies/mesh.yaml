@@ -9,7 +9,7 @@ description: >
   moment is reported about the anterior axis X (the ab/adduction moment, whose sign
   differs between the condyles as in the paper) in N·m; give `body_height_m` to the table
   for the paper's %BW × BH.
-cycles: 3
+cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # steady: the femur trajectory changes < 50 µm cycle to cycle
 cases:
   - name: "h = 0.6 mm"
     set: {contact.mesh_size: 0.0006}

@@ -11,7 +11,7 @@ description: >
 overrides:
   friction.model: B1
   wear.cycles: 5000000.0
-cycles: 3
+cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # steady: the femur trajectory changes < 50 µm cycle to cycle
 cases:
   - name: "0.2/0.13"
     set: {friction.xi: 10.0, friction.v0: 0.005, friction.mu_s: 0.2, friction.mu_c: 0.13}

@@ -13,7 +13,8 @@ description: >
 overrides:
   integrator.min_step: 1.0e-5      # s
   integrator.max_step: 2.0e-5      # s: Nyquist 25 kHz
-cycles: 2
+cycles: 2                          # fixed: at a 20 µs step a cycle costs ~30× a normal one; the report
+                                   # gives the trajectory change of the last cycle (not a steady test)
 fft:
   signal: vector                   # root sum of squares of the components' spectra
   window: hann

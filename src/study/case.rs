@@ -64,15 +64,16 @@ impl CycleSpec {
         }
     }
 
-    /// True when the last cycle of `done` met the steady-state threshold (always true
-    /// for a fixed count, which asks for no test).
-    pub fn reached_steady(&self, done: &[CycleRecord]) -> bool {
+    /// Whether the last cycle of `done` met the steady-state threshold; `None` for a
+    /// fixed count, which asks for no test (the trajectory change is still reported).
+    pub fn reached_steady(&self, done: &[CycleRecord]) -> Option<bool> {
         match *self {
-            CycleSpec::Fixed(_) => true,
-            CycleSpec::Steady { threshold_m, .. } => done
-                .last()
-                .and_then(|c| c.trajectory_change_m)
-                .is_some_and(|d| d < threshold_m),
+            CycleSpec::Fixed(_) => None,
+            CycleSpec::Steady { threshold_m, .. } => Some(
+                done.last()
+                    .and_then(|c| c.trajectory_change_m)
+                    .is_some_and(|d| d < threshold_m),
+            ),
         }
     }
 }

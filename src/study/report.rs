@@ -225,7 +225,7 @@ fn runs_table(ctx: &Ctx) -> Table {
                 let last = o.cycles.last().copied().unwrap_or_default();
                 let steady = ctx.study.cycles.reached_steady(&o.cycles);
                 let status = match ctx.study.cycles {
-                    CycleSpec::Steady { .. } if !steady => "ok (not steady)",
+                    CycleSpec::Steady { .. } if steady == Some(false) => "ok (not steady)",
                     _ => "ok",
                 };
                 t.md_rows.push(vec![
@@ -248,7 +248,7 @@ fn runs_table(ctx: &Ctx) -> Table {
                     "ok".into(),
                     String::new(),
                     o.cycles.len().to_string(),
-                    steady.to_string(),
+                    steady.map_or(String::new(), |s| s.to_string()),
                     last.trajectory_change_m.map_or(String::new(), num),
                     num(last.peak_medial_force_n),
                     num(last.peak_lateral_force_n),
@@ -1322,7 +1322,7 @@ pub fn write_report(study: &Study, run: &StudyRun, dir: &Path) -> Result<ReportF
                 error: r.outcome.as_ref().err().cloned(),
                 overrides,
                 cycles: o.map(|o| o.cycles.len()),
-                reached_steady: o.map(|o| study.cycles.reached_steady(&o.cycles)),
+                reached_steady: o.and_then(|o| study.cycles.reached_steady(&o.cycles)),
                 cycle_records: o.map(|o| o.cycles.clone()),
                 wear: o.map(|o| MethodsJson::new(&o.damage, &Method::ALL)),
                 creep: o.map(|o| CreepJson {

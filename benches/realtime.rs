@@ -1,0 +1,77 @@
+//! Real-time factor of the complete model (a bench binary that prints figures; not a
+//! timed test): built-in implant and gait, friction B2, ligaments, wear accumulators, at
+//! contact mesh sizes h = 0.6 / 0.4 / 0.2 mm, single thread, no recording.
+//!
+//!     cargo bench --bench realtime                # 3 repetitions of one gait cycle per h
+//!     cargo bench --bench realtime -- --reps 5 --h 0.4
+//!
+//! For each h the model is built once, the femur settled on the insert and one cycle run
+//! as warm-up (so the contact lists and caches are in their steady regime); then one
+//! cycle (1.1 s of simulated time) is timed `--reps` times from the state the previous
+//! repetition left. Printed per h: the median and the range of the real-time factor
+//! (simulated s / wall s), evaluations of the right-hand side per simulated second, and
+//! µs per evaluation (median repetition). The machine is shared: the median is the
+//! figure to quote, and the load average is printed with it. Pin to one core with
+//! `taskset -c 0` in front of cargo for the strictly single-core figure.
+
+use std::time::Instant;
+
+use knee_sim::gait::Gait;
+use knee_sim::sim::Simulation;
+use knee_sim::Params;
+
+fn main() {
+    let mut reps = 3usize;
+    let mut sizes = vec![0.6, 0.4, 0.2];
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--reps" => reps = args.next().and_then(|v| v.parse().ok()).unwrap_or(reps),
+            "--h" => {
+                sizes = args
+                    .next()
+                    .map(|v| v.split(',').filter_map(|s| s.parse().ok()).collect())
+                    .unwrap_or(sizes)
+            }
+            _ => {} // cargo bench passes --bench
+        }
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "realtime: complete model, built-in implant and gait, friction B2, ligaments on; \
+         {reps} repetitions of one 1.1 s cycle after a warm-up cycle; load average {}",
+        load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+    );
+    println!("| h | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
+    println!("|---|---|---|---|---|");
+    for h in sizes {
+        let mut p = Params::default();
+        p.contact.mesh_size = h * 1e-3;
+        assert_eq!(p.friction.model.as_str(), "B2", "the default friction model");
+        let gait = Gait::builtin(&p.gait).expect("built-in gait");
+        let cycle = p.gait.cycle_duration;
+        let mut sim = Simulation::from_params(&p).expect("default model");
+        sim.rest_on_insert(&gait).expect("rest");
+        let t0 = sim.state.t;
+        sim.advance_to(&gait, t0 + cycle).expect("warm-up cycle");
+        let mut runs: Vec<(f64, f64, u64)> = Vec::new(); // (rtf, wall, evaluations)
+        for _ in 0..reps {
+            let e0 = sim.stats().evaluations;
+            let t = sim.state.t;
+            let w = Instant::now();
+            sim.advance_to(&gait, t + cycle).expect("cycle");
+            let wall = w.elapsed().as_secs_f64();
+            runs.push((cycle / wall, wall, sim.stats().evaluations - e0));
+        }
+        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (rtf, wall, evals) = runs[runs.len() / 2];
+        println!(
+            "| {h} mm | {rtf:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | {} |",
+            runs[0].0,
+            runs[runs.len() - 1].0,
+            evals as f64 / cycle,
+            wall / evals as f64 * 1e6,
+            sim.wear_nodes.len()
+        );
+    }
+}
