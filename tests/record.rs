@@ -110,10 +110,64 @@ fn info_reports_topics_counts_rates() {
             rec.write(&flex, t, &Float64 { data: i as f64 }).unwrap();
         }
     }
+    // Two attachments, between chunks and at the end.
+    let notes = b"gait: level walking\n".to_vec();
+    let blob: Vec<u8> = (0..5000u32).map(|i| (i * 7 % 251) as u8).collect();
+    rec.attach(6_000_000_000, "notes/run.txt", "text/plain", notes.clone())
+        .unwrap();
+    rec.attach(
+        7_500_000_000,
+        "knee_sim/wear/cycle_000000.json",
+        "application/json",
+        blob.clone(),
+    )
+    .unwrap();
     let stats = rec.close().unwrap();
     assert_eq!(stats.messages, 401 + 101);
     let info = record::info(&file).unwrap();
     assert_eq!(info.message_count, 502);
+    // Attachments: what was attached, in file order; not counted as messages.
+    let att: Vec<(&str, &str, u64, u64, u64)> = info
+        .attachments
+        .iter()
+        .map(|a| {
+            (
+                a.name.as_str(),
+                a.media_type.as_str(),
+                a.size_bytes,
+                a.log_time_ns,
+                a.create_time_ns,
+            )
+        })
+        .collect();
+    assert_eq!(
+        att,
+        [
+            (
+                "notes/run.txt",
+                "text/plain",
+                notes.len() as u64,
+                6_000_000_000,
+                6_000_000_000
+            ),
+            (
+                "knee_sim/wear/cycle_000000.json",
+                "application/json",
+                5000,
+                7_500_000_000,
+                7_500_000_000
+            ),
+        ]
+    );
+    // the `mcap` crate's summary index lists the same
+    let idx = mcap_summary(&file).attachment_indexes;
+    assert_eq!(idx.len(), 2);
+    for (a, i) in info.attachments.iter().zip(&idx) {
+        assert_eq!(
+            (&a.name, a.size_bytes, a.log_time_ns),
+            (&i.name, i.data_size, i.log_time)
+        );
+    }
     assert_eq!(info.start_ns, Some(5_000_000_000));
     assert_eq!(info.end_ns, Some(7_000_000_000));
     assert!((info.duration_s - 2.0).abs() < 1e-12);
@@ -135,6 +189,19 @@ fn info_reports_topics_counts_rates() {
     assert!(text.contains("Duration:          2.000s"), "{text}");
     assert!(text.contains("Topic: /knee/femur_pose"), "{text}");
     assert!(text.contains("Serialization Format: cdr"), "{text}");
+    assert!(text.contains("Attachments:       2 (4.9 KiB)"), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.contains("Attachment: knee_sim/wear/cycle_000000.json"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(line.contains("Media type: application/json"), "{line}");
+    assert!(line.contains("Size:    4.9 KiB"), "{line}");
+    // 7.5 s after the epoch
+    assert!(
+        line.contains("Log time: Jan  1 1970 00:00:07.500"),
+        "{line}"
+    );
+    assert!(text.contains("Attachment: notes/run.txt"), "{text}");
 }
 
 #[test]
@@ -484,6 +551,7 @@ fn info_command() {
     assert_eq!(v["topics"][0]["type"], "std_msgs/msg/Float64");
     assert_eq!(v["topics"][0]["serialization_format"], "cdr");
     assert!((v["topics"][0]["rate_hz"].as_f64().unwrap() - 100.0).abs() < 1e-9);
+    assert_eq!(v["attachments"], serde_json::json!([]));
 
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.join("cut.mcap");

@@ -1,6 +1,7 @@
 //! What `knee_sim info` reports about a recording, like `ros2 bag info`: files, size,
 //! duration, start and end, message count, compression, and per topic the type, count,
-//! rate and serialization format.
+//! rate and serialization format; then the attachments (name, media type, size, log
+//! time), such as the per-cycle wear data.
 //!
 //! The figures come from reading every record (not from the summary), so that every
 //! chunk is decoded and its CRC checked: a truncated or damaged file is reported as such
@@ -36,6 +37,18 @@ pub struct TopicInfo {
     pub offered_qos_profiles: String,
 }
 
+/// One attachment (a file stored in the recording, e.g. a cycle's wear data).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AttachmentInfo {
+    pub name: String,
+    pub media_type: String,
+    /// Size of the attached data [bytes].
+    pub size_bytes: u64,
+    /// Log and create time [ns].
+    pub log_time_ns: u64,
+    pub create_time_ns: u64,
+}
+
 /// The whole report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BagInfo {
@@ -56,6 +69,8 @@ pub struct BagInfo {
     pub compression: Vec<String>,
     pub chunk_count: u64,
     pub topics: Vec<TopicInfo>,
+    /// In file order.
+    pub attachments: Vec<AttachmentInfo>,
 }
 
 #[derive(Default)]
@@ -85,6 +100,7 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
     let mut chunks = 0u64;
     let mut profile = String::new();
     let mut library = String::new();
+    let mut attachments = Vec::new();
     for (i, file) in files.iter().enumerate() {
         let mut s = open_scanner(file)?;
         size += s.len();
@@ -165,6 +181,31 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                     defs.add(&r);
                     count(&defs, &r)?;
                 }
+                op::ATTACHMENT => match mcap::parse_record(rec.opcode, &rec.body) {
+                    Ok(Record::Attachment { header, data, .. }) => {
+                        attachments.push(AttachmentInfo {
+                            name: header.name,
+                            media_type: header.media_type,
+                            size_bytes: data.len() as u64,
+                            log_time_ns: header.log_time,
+                            create_time_ns: header.create_time,
+                        })
+                    }
+                    other => {
+                        let why = other
+                            .err()
+                            .map_or("not an attachment".into(), |e| e.to_string());
+                        return Err(bad(
+                            file,
+                            format!(
+                                "damaged: the attachment at byte {} does not read ({why}); {} \
+                                 skips it and keeps the rest",
+                                rec.offset,
+                                recover_hint(file)
+                            ),
+                        ));
+                    }
+                },
                 _ => {}
             }
         }
@@ -233,6 +274,7 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
         compression: compression.into_iter().collect(),
         chunk_count: chunks,
         topics,
+        attachments,
     })
 }
 
@@ -358,6 +400,41 @@ impl BagInfo {
                 s,
                 "Topic: {:<w$} | Type: {:<wt$} | Count: {:>wc$} | Rate: {:>10} | Serialization Format: {}",
                 t.name, t.type_name, t.count, rate, t.serialization_format
+            );
+        }
+        label(&mut s, "Attachments");
+        let total: u64 = self.attachments.iter().map(|a| a.size_bytes).sum();
+        let _ = writeln!(
+            s,
+            "{}{}",
+            self.attachments.len(),
+            if self.attachments.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", human_size(total))
+            }
+        );
+        let wn = self
+            .attachments
+            .iter()
+            .map(|a| a.name.len())
+            .max()
+            .unwrap_or(0);
+        let wm = self
+            .attachments
+            .iter()
+            .map(|a| a.media_type.len())
+            .max()
+            .unwrap_or(0);
+        for a in &self.attachments {
+            let _ = writeln!(
+                s,
+                "{}Attachment: {:<wn$} | Media type: {:<wm$} | Size: {:>10} | Log time: {}",
+                " ".repeat(19),
+                a.name,
+                a.media_type,
+                human_size(a.size_bytes),
+                format_time(a.log_time_ns)
             );
         }
         s

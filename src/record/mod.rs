@@ -31,7 +31,7 @@ pub use bag::{
     bag_files, read_metadata, write_metadata, BagMetadata, FileEntry, Nanoseconds, SinceEpoch,
     TopicMetadata, TopicWithCount, METADATA_VERSION,
 };
-pub use info::{format_time, human_size, info, BagInfo, TopicInfo};
+pub use info::{format_time, human_size, info, AttachmentInfo, BagInfo, TopicInfo};
 pub use qos::{Durability, History, Qos, Reliability};
 pub use reader::{ChannelInfo, RawMessage, Reader, SchemaInfo};
 pub use recover::{recover, Dropped, RecoverReport};
