@@ -505,6 +505,81 @@ fn corrupted_chunk_is_reported_skipped_and_counted() {
 }
 
 #[test]
+fn corrupted_attachment_is_reported_and_recovery_keeps_the_others() {
+    let dir = scratch("attach");
+    let good = dir.join("good.mcap");
+    let rec = Recorder::create(&good, RecordOptions::default()).unwrap();
+    let ch = rec
+        .channel::<Float64>("/knee/flexion_angle", Qos::ros_default())
+        .unwrap();
+    let bodies: Vec<Vec<u8>> = (0..3u8)
+        .map(|k| vec![b'a' + k; 1000 + k as usize])
+        .collect();
+    for i in 0..300u64 {
+        rec.write(&ch, i * 10_000_000, &Float64 { data: i as f64 })
+            .unwrap();
+        if i % 100 == 99 {
+            let k = (i / 100) as usize;
+            rec.attach(
+                i * 10_000_000,
+                &format!("a{k}.bin"),
+                "application/octet-stream",
+                bodies[k].clone(),
+            )
+            .unwrap();
+        }
+    }
+    rec.close().unwrap();
+    let idx = mcap_summary(&good).attachment_indexes;
+    assert_eq!(idx.len(), 3);
+    // Flip a byte of the second attachment's data: its CRC fails.
+    let mut bytes = std::fs::read(&good).unwrap();
+    let at = (idx[1].offset + idx[1].length / 2) as usize;
+    bytes[at] ^= 0xff;
+    let bad = dir.join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let msg = bad_message(record::info(&bad).unwrap_err());
+    assert!(
+        msg.contains(&format!("attachment at byte {}", idx[1].offset)),
+        "{msg}"
+    );
+    assert!(msg.contains("--recover"), "{msg}");
+    let out = dir.join("bad.recovered.mcap");
+    let r = record::recover(&bad, &out).unwrap();
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (2, 1), "{r:?}");
+    assert_eq!(r.messages_kept, 300);
+    assert_eq!(r.dropped.len(), 1, "{r:?}");
+    assert_eq!(r.dropped[0].offset, idx[1].offset);
+    assert_eq!(r.dropped[0].bytes, idx[1].length);
+    assert!(
+        r.dropped[0].reason.starts_with("corrupt attachment"),
+        "{r:?}"
+    );
+    // The survivors, read back by the `mcap` crate through the new summary index.
+    let out_bytes = std::fs::read(&out).unwrap();
+    let s = mcap::Summary::read(&out_bytes).unwrap().expect("a summary");
+    let kept: Vec<(String, Vec<u8>, u64)> = s
+        .attachment_indexes
+        .iter()
+        .map(|i| {
+            let a = mcap::read::attachment(&out_bytes, i).unwrap();
+            (a.name, a.data.into_owned(), a.log_time)
+        })
+        .collect();
+    assert_eq!(
+        kept,
+        [
+            ("a0.bin".to_string(), bodies[0].clone(), 990_000_000),
+            ("a2.bin".to_string(), bodies[2].clone(), 2_990_000_000),
+        ]
+    );
+    assert_eq!(record::info(&out).unwrap().attachments.len(), 2);
+    // A complete file keeps all of them.
+    let r = record::recover(&good, dir.join("same.mcap")).unwrap();
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (3, 0));
+}
+
+#[test]
 fn not_mcap_files_are_one_line_errors() {
     let dir = scratch("notmcap");
     for (name, content) in [

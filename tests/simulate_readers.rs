@@ -1,7 +1,8 @@
 //! A recorded `knee_sim simulate` run read by independent readers (Python `mcap` +
 //! `mcap-ros2-support`, and `rosbags`): every message decodes, the counts equal what
 //! `knee_sim info` reports, and the contact forces and poses agree with what knee_sim
-//! reported in its summary and with knee_sim's own reader.
+//! reported in its summary and with knee_sim's own reader. A truncated run, recovered,
+//! keeps its wear attachments byte for byte (read back by the Python `mcap` reader).
 //!
 //! The interpreter is `$KNEE_SIM_PYTHON`, default `.venv/bin/python`; without it the
 //! test prints a note and passes, unless `CI=true`, where it fails.
@@ -14,6 +15,18 @@ mod python_support;
 use knee_sim::msgs::geometry_msgs::PoseStamped;
 use knee_sim::record::Reader;
 use python_support::python;
+
+fn knee_sim_status(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
 
 fn knee_sim(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
@@ -105,5 +118,121 @@ fn independent_readers_decode_a_simulate_run_and_agree_with_knee_sim() {
             );
         }
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `tests/python/check_attachments.py FILE`: the attachments as the Python `mcap`
+/// reader sees them through the summary index and by reading every record.
+fn python_attachments(py: &Path, file: &Path) -> serde_json::Value {
+    let out = Command::new(py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_attachments.py"))
+        .arg(file)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "check_attachments.py {}: {}",
+        file.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
+    let Some(py) = python() else { return };
+    let dir = std::env::temp_dir().join(format!("knee_sim_recover_att_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = dir.join("run.mcap");
+    knee_sim(&[
+        "simulate",
+        "--cycles",
+        "2",
+        "-q",
+        "-p",
+        "contact.mesh_size:=0.001",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    // The intact run as Python reads it: one wear attachment per completed cycle.
+    let orig = python_attachments(&py, &run);
+    let att = orig["linear"].as_array().unwrap().clone();
+    assert_eq!(orig["indexed"].as_array(), Some(&att), "{orig}");
+    let names: Vec<&str> = att.iter().map(|a| a[0].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "knee_sim/wear/cycle_000000.json",
+            "knee_sim/wear/cycle_000001.json"
+        ]
+    );
+    // Where the last attachment ends, from the `mcap` crate's summary.
+    let bytes = std::fs::read(&run).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let last = summary.attachment_indexes.last().unwrap();
+    let att_end = (last.offset + last.length) as usize;
+    assert!(
+        att_end < bytes.len() - 100,
+        "something follows the attachments"
+    );
+
+    // Cut after the attachments (in the rest of the data or the summary): both kept,
+    // byte for byte, and indexed in the rewritten summary.
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..att_end + (bytes.len() - att_end) / 2]).unwrap();
+    let good = dir.join("good.mcap");
+    let (code, out, err) = knee_sim_status(&[
+        "info",
+        "--recover",
+        cut.to_str().unwrap(),
+        "--out",
+        good.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("kept 2 attachments, dropped 0"), "{out}");
+    let rec = python_attachments(&py, &good);
+    assert_eq!(rec["linear"].as_array(), Some(&att), "{rec}");
+    assert_eq!(rec["indexed"].as_array(), Some(&att), "{rec}");
+    let n_msgs = rec["messages"].as_u64().unwrap();
+    assert!(n_msgs > 0 && n_msgs <= orig["messages"].as_u64().unwrap());
+    // `knee_sim info` lists them too.
+    let info: serde_json::Value =
+        serde_json::from_str(&knee_sim(&["info", "--json", good.to_str().unwrap()])).unwrap();
+    let listed: Vec<(&str, u64)> = info["attachments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| {
+            (
+                a["name"].as_str().unwrap(),
+                a["size_bytes"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let expected: Vec<(&str, u64)> = att
+        .iter()
+        .map(|a| (a[0].as_str().unwrap(), a[4].as_u64().unwrap()))
+        .collect();
+    assert_eq!(listed, expected);
+    assert_eq!(info["message_count"].as_u64(), Some(n_msgs));
+
+    // Cut inside the last attachment: the first is kept, the cut one counted as dropped.
+    let torn = dir.join("torn.mcap");
+    std::fs::write(
+        &torn,
+        &bytes[..last.offset as usize + last.length as usize / 2],
+    )
+    .unwrap();
+    let good2 = dir.join("good2.mcap");
+    let r = knee_sim::record::recover(&torn, &good2).unwrap();
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (1, 1), "{r:?}");
+    assert!(r
+        .lines()
+        .iter()
+        .any(|l| l == "kept 1 attachments, dropped 1"));
+    let rec2 = python_attachments(&py, &good2);
+    assert_eq!(rec2["linear"].as_array().unwrap()[..], att[..1], "{rec2}");
+    assert_eq!(rec2["indexed"].as_array().unwrap()[..], att[..1], "{rec2}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,6 +8,11 @@
 //! follow it), and corrupted record framing (the reader resynchronises on the next
 //! chunk that decodes). Schemas and channels are taken from every intact chunk and from
 //! the summary, so a message survives if its channel is defined anywhere in the file.
+//!
+//! Attachments (the per-cycle wear data, [`super::wear_store`]) are top-level records:
+//! every one that is complete and passes its CRC is copied, with its name, media type,
+//! times and bytes, in its place among the messages. One whose CRC fails, or that the
+//! truncation cut, is counted as dropped.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -49,6 +54,12 @@ pub struct RecoverReport {
     pub messages_kept: u64,
     /// Messages whose channel definition was lost with a damaged part.
     pub messages_without_channel: u64,
+    /// Complete attachments copied to the output.
+    pub attachments_kept: u64,
+    /// Attachments not copied: a failed CRC or an undecodable record, or the record the
+    /// truncated end cut (attachments inside a span skipped while resynchronising cannot
+    /// be counted).
+    pub attachments_dropped: u64,
     /// Damaged or incomplete parts skipped.
     pub dropped: Vec<Dropped>,
     /// The input ended cleanly (footer and end magic present).
@@ -62,6 +73,12 @@ impl RecoverReport {
             "kept {} messages from {} intact chunks ({} → {} bytes)",
             self.messages_kept, self.chunks_kept, self.input_bytes, self.output_bytes
         )];
+        if self.attachments_kept + self.attachments_dropped > 0 {
+            v.push(format!(
+                "kept {} attachments, dropped {}",
+                self.attachments_kept, self.attachments_dropped
+            ));
+        }
         if self.chunks_from_index > 0 {
             v.push(format!(
                 "read {} chunks with a damaged record header from the summary's chunk index",
@@ -123,8 +140,15 @@ impl Out {
     }
 }
 
-/// Messages of intact parts, in file order, with their channel ids.
-type Pending = Vec<(MessageHeader, Vec<u8>)>;
+/// What is written to the output, in file order.
+enum Item {
+    /// A message of an intact part, with its input channel id.
+    Message(MessageHeader, Vec<u8>),
+    /// A complete attachment.
+    Attachment(mcap::Attachment<'static>),
+}
+
+type Pending = Vec<Item>;
 
 /// Rewrite the readable part of `input` into a valid MCAP file `output`.
 pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<RecoverReport> {
@@ -201,6 +225,10 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                         continue;
                     }
                 }
+                // The record the damage starts at is an attachment: it is lost.
+                if s.read_at(offset, 1).ok().as_deref() == Some(&[op::ATTACHMENT]) {
+                    report.attachments_dropped += 1;
+                }
                 if resync(&mut s, offset, why, &mut report)? {
                     continue;
                 }
@@ -240,6 +268,33 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                         *report.dropped[i].messages.get_or_insert(0) += mi.records.len() as u64;
                     }
                 }
+            }
+            op::ATTACHMENT => {
+                match mcap::parse_record(rec.opcode, &rec.body) {
+                    Ok(Record::Attachment { header, data, .. }) => {
+                        messages.push(Item::Attachment(mcap::Attachment {
+                            log_time: header.log_time,
+                            create_time: header.create_time,
+                            name: header.name,
+                            media_type: header.media_type,
+                            data: std::borrow::Cow::Owned(data.into_owned()),
+                        }));
+                        report.attachments_kept += 1;
+                    }
+                    other => {
+                        let why = other
+                            .err()
+                            .map_or("not an attachment".into(), |e| e.to_string());
+                        report.dropped.push(Dropped {
+                            offset: rec.offset,
+                            bytes: 9 + rec.body.len() as u64,
+                            reason: format!("corrupt attachment ({why})"),
+                            messages: None,
+                        });
+                        report.attachments_dropped += 1;
+                    }
+                }
+                last_dropped_chunk = None;
             }
             op::SCHEMA | op::CHANNEL | op::MESSAGE => {
                 if let Ok(r) = mcap::parse_record(rec.opcode, &rec.body) {
@@ -288,14 +343,19 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     for c in chans.values() {
         out.channel(c).map_err(werr)?;
     }
-    for (mut header, data) in messages {
-        let Some(&id) = out.channel_ids.get(&header.channel_id) else {
-            report.messages_without_channel += 1;
-            continue;
-        };
-        header.channel_id = id;
-        out.w.write_to_known_channel(&header, &data).map_err(werr)?;
-        report.messages_kept += 1;
+    for item in messages {
+        match item {
+            Item::Message(mut header, data) => {
+                let Some(&id) = out.channel_ids.get(&header.channel_id) else {
+                    report.messages_without_channel += 1;
+                    continue;
+                };
+                header.channel_id = id;
+                out.w.write_to_known_channel(&header, &data).map_err(werr)?;
+                report.messages_kept += 1;
+            }
+            Item::Attachment(a) => out.w.attach(&a).map_err(werr)?,
+        }
     }
     out.w.finish().map_err(werr)?;
     let mut f = out.w.into_inner();
@@ -316,7 +376,7 @@ fn indexed_chunk(s: &mut Scanner, offset: u64, length: u64) -> Option<Vec<Record
 
 fn take(r: Record<'static>, defs: &mut Definitions, messages: &mut Pending) {
     match r {
-        Record::Message { header, data } => messages.push((header, data.into_owned())),
+        Record::Message { header, data } => messages.push(Item::Message(header, data.into_owned())),
         r => defs.add(&r),
     }
 }
