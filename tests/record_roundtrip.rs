@@ -1,0 +1,264 @@
+//! The replay → node → record round trip, with the real binaries: `knee_sim gait`
+//! writes a one-cycle gait bag, `knee_sim replay --clock` publishes it while
+//! `knee_sim node --record` (with `use_sim_time`, so it follows the replay's /clock)
+//! subscribes to the inputs and records every input and output topic. The node
+//! records its inputs (/knee/flexion_angle, /knee/femur_load) as it receives them, so
+//! the recording must hold every replayed input message: the same count, the loads
+//! with the same header stamps (and the same CDR bytes), the flexion values in order,
+//! logged at times of the replayed clock.
+//!
+//! Why `--start-offset 0.005`: a `use_sim_time` node has no time before the first
+//! /clock and drops (does not record) an input that arrives earlier. The replay sends
+//! its first /clock when it starts; with the offset the first input is due 5 ms later,
+//! so none may arrive before it. The sample at bag time 0 is not replayed and not
+//! expected. Every other replayed message must be recorded: no loss is allowed.
+//!
+//! Opens DDS participants: run inside the loopback-only namespace
+//! (`launch_scripts/netns.sh cargo test --test record_roundtrip`).
+
+use std::collections::BTreeSet;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
+use knee_sim::msgs::std_msgs::Float64;
+use knee_sim::node::netns;
+use knee_sim::record::{RawMessage, Reader};
+
+const FLEXION: &str = "/knee/flexion_angle";
+const LOAD: &str = "/knee/femur_load";
+const DOMAIN: &str = "67";
+/// Bag time skipped by the replay [ns] (see the module docs).
+const OFFSET_NS: u64 = 5_000_000;
+
+fn knee_sim() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_knee_sim"));
+    c.env("ROS_DOMAIN_ID", DOMAIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn messages(path: &Path) -> Vec<RawMessage> {
+    Reader::open(path)
+        .unwrap()
+        .collect::<knee_sim::Result<Vec<_>>>()
+        .unwrap()
+}
+
+/// The child's stderr lines, as they come.
+fn stderr_lines(child: &mut Child) -> Receiver<String> {
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Wait until the child exits (killed after `deadline`); success and its stderr.
+fn finish(mut child: Child, lines: Receiver<String>, deadline: Duration) -> (bool, String) {
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let text: Vec<String> = lines.iter().collect();
+    (status.is_some_and(|s| s.success()), text.join("\n"))
+}
+
+fn temp_dir() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("knee_sim_roundtrip_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved() {
+    if !netns::test_guard("replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved")
+    {
+        return;
+    }
+    let dir = temp_dir();
+    let bag = dir.join("in.mcap");
+    let out = dir.join("out.mcap");
+
+    // The input bag: one 1.1 s cycle of the built-in walking profile at 100 Hz.
+    let o = knee_sim()
+        .args(["gait", "--cycles", "1", "--out", bag.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let input = messages(&bag);
+    let replayed = |topic: &str| -> Vec<&RawMessage> {
+        input
+            .iter()
+            .filter(|m| m.topic() == topic && m.log_time >= OFFSET_NS)
+            .collect()
+    };
+    let (bag_flex, bag_load) = (replayed(FLEXION), replayed(LOAD));
+    assert_eq!(
+        bag_flex.len(),
+        110,
+        "a 1.1 s cycle at 100 Hz, less the first sample"
+    );
+    assert_eq!(bag_load.len(), 110);
+    let first_ns = OFFSET_NS;
+    let last_ns = input.iter().map(|m| m.log_time).max().unwrap();
+
+    // The node, following /clock, recording.
+    let mut node = knee_sim()
+        .args(["node", "--record", out.to_str().unwrap()])
+        .args(["--ros-args", "-p", "use_sim_time:=true"])
+        .args(["-p", "contact.mesh_size:=0.001"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node");
+    let node_lines = stderr_lines(&mut node);
+    let mut node_log = Vec::new();
+    let start = Instant::now();
+    while !node_log
+        .iter()
+        .any(|l: &String| l.contains("on ROS_DOMAIN_ID"))
+    {
+        match node_lines.recv_timeout(Duration::from_millis(100)) {
+            Ok(l) => node_log.push(l),
+            Err(RecvTimeoutError::Timeout) if start.elapsed() < Duration::from_secs(60) => {}
+            Err(e) => panic!("the node did not start ({e:?}):\n{}", node_log.join("\n")),
+        }
+    }
+
+    // The replay: --delay lets both participants discover each other first. Samples
+    // published before the node's reader has matched the replay's writer are lost
+    // (volatile durability, as with `ros2 bag play`); with a 2 s delay that cost the
+    // first sample of both inputs once in some 25 runs on a busy machine.
+    let mut replay = knee_sim()
+        .args(["replay", bag.to_str().unwrap(), "--clock", "--delay", "4"])
+        .args(["--start-offset", &format!("{}", OFFSET_NS as f64 * 1e-9)])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim replay");
+    let replay_lines = stderr_lines(&mut replay);
+    let (ok, replay_log) = finish(replay, replay_lines, Duration::from_secs(60));
+    assert!(ok, "knee_sim replay failed:\n{replay_log}");
+    assert!(
+        replay_log.contains("220 messages on 2 topics"),
+        "{replay_log}"
+    );
+
+    // The replay waited for the node's acknowledgements. Let the physics start (its
+    // first reset can take a second of wall time on a busy machine) and publish a few
+    // poses at the last /clock time, then stop the node.
+    let start = Instant::now();
+    while !node_log.iter().any(|l| l.contains("first inputs received"))
+        && start.elapsed() < Duration::from_secs(30)
+    {
+        if let Ok(l) = node_lines.recv_timeout(Duration::from_millis(100)) {
+            node_log.push(l);
+        }
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(node.id() as i32, libc::SIGINT) }, 0);
+    let (ok, rest) = finish(node, node_lines, Duration::from_secs(60));
+    let node_log = format!("{}\n{rest}", node_log.join("\n"));
+    assert!(ok, "knee_sim node failed:\n{node_log}");
+    assert!(!node_log.contains("DROPPED"), "{node_log}");
+    assert!(!node_log.contains("before the first /clock"), "{node_log}");
+
+    let rec = messages(&out);
+    let recorded =
+        |topic: &str| -> Vec<&RawMessage> { rec.iter().filter(|m| m.topic() == topic).collect() };
+    let (rec_flex, rec_load) = (recorded(FLEXION), recorded(LOAD));
+    // Load stamps: the same set (and, one reliable writer, the same order) ...
+    let stamp = |m: &RawMessage| m.decode::<WrenchStamped>().unwrap().header.stamp.as_nanos();
+    let bag_stamps: Vec<i64> = bag_load.iter().map(|m| stamp(m)).collect();
+    let rec_stamps: Vec<i64> = rec_load.iter().map(|m| stamp(m)).collect();
+    let (bag_set, rec_set): (BTreeSet<i64>, BTreeSet<i64>) = (
+        bag_stamps.iter().copied().collect(),
+        rec_stamps.iter().copied().collect(),
+    );
+    assert_eq!(
+        rec_set,
+        bag_set,
+        "load stamps: missing {:?}, extra {:?}\n{node_log}",
+        bag_set.difference(&rec_set).collect::<Vec<_>>(),
+        rec_set.difference(&bag_set).collect::<Vec<_>>()
+    );
+    // Counts: every replayed input, exactly.
+    assert_eq!(rec_load.len(), bag_load.len(), "load messages\n{node_log}");
+    assert_eq!(rec_stamps, bag_stamps, "load order");
+    // Flexion has no header: its values, in order.
+    let value = |m: &RawMessage| m.decode::<Float64>().unwrap().data;
+    let bag_values: Vec<f64> = bag_flex.iter().map(|m| value(m)).collect();
+    let rec_values: Vec<f64> = rec_flex.iter().map(|m| value(m)).collect();
+    let missing: Vec<usize> = (0..bag_values.len())
+        .filter(|&i| !rec_values.contains(&bag_values[i]))
+        .collect();
+    assert_eq!(
+        rec_flex.len(),
+        bag_flex.len(),
+        "flexion messages; samples missing: {missing:?}\n{node_log}"
+    );
+    assert_eq!(rec_values, bag_values, "flexion values");
+    // ... and the whole message, byte for byte (frame id, force, moment).
+    for (i, (r, b)) in rec_load.iter().zip(&bag_load).enumerate() {
+        assert_eq!(r.data, b.data, "load {i} bytes");
+    }
+    // Logged at the replayed clock's time (bag time), not at wall time: every input's
+    // log time lies in the replayed span, in order of arrival.
+    for m in rec_flex.iter().chain(&rec_load) {
+        assert!(
+            (first_ns..=last_ns).contains(&m.log_time),
+            "{} logged at {} ns, outside the replayed clock {first_ns}..={last_ns}",
+            m.topic(),
+            m.log_time
+        );
+    }
+    assert!(rec_load.windows(2).all(|w| w[0].log_time <= w[1].log_time));
+    // The node's own outputs are stamped with the replayed clock too.
+    let poses = recorded("/knee/femur_pose");
+    assert!(!poses.is_empty(), "no pose recorded\n{node_log}");
+    for p in &poses {
+        let s = p.decode::<PoseStamped>().unwrap().header.stamp.as_nanos();
+        assert!(
+            (first_ns as i64..=last_ns as i64).contains(&s),
+            "pose stamped {s} ns, outside the replayed clock"
+        );
+    }
+    // For the record: how far the logged (node clock) times trail the bag's.
+    let lag = |r: &[&RawMessage], b: &[&RawMessage]| {
+        r.iter()
+            .zip(b)
+            .map(|(r, b)| r.log_time as i64 - b.log_time as i64)
+            .fold((i64::MAX, i64::MIN), |(lo, hi), d| (lo.min(d), hi.max(d)))
+    };
+    println!(
+        "round trip: {} flexion + {} loads recorded of {} + {}; log time − bag time: \
+         flexion {:?} ns, load {:?} ns; {} poses",
+        rec_flex.len(),
+        rec_load.len(),
+        bag_flex.len(),
+        bag_load.len(),
+        lag(&rec_flex, &bag_flex),
+        lag(&rec_load, &bag_load),
+        poses.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
