@@ -14,9 +14,11 @@ Examples:
   knee_sim info bags/walking/ --json
   knee_sim info --recover killed.mcap --out killed.recovered.mcap
 
-Every chunk is read and checked. A truncated file (a recorder that was killed), a
+Every chunk and attachment is read and checked; attachments (such as the per-cycle wear
+data) are listed after the topics. A truncated file (a recorder that was killed), a
 corrupted chunk or a file that is not MCAP is reported in one line (exit status 2);
---recover then rewrites every intact chunk into a valid file and says what it dropped.")]
+--recover then rewrites every intact chunk and complete attachment into a valid file and
+says what it dropped.")]
 pub struct InfoArgs {
     /// The recording: an .mcap file or a rosbag2 folder (metadata.yaml + .mcap files).
     #[arg(value_name = "FILE")]
