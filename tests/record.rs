@@ -110,10 +110,64 @@ fn info_reports_topics_counts_rates() {
             rec.write(&flex, t, &Float64 { data: i as f64 }).unwrap();
         }
     }
+    // Two attachments, between chunks and at the end.
+    let notes = b"gait: level walking\n".to_vec();
+    let blob: Vec<u8> = (0..5000u32).map(|i| (i * 7 % 251) as u8).collect();
+    rec.attach(6_000_000_000, "notes/run.txt", "text/plain", notes.clone())
+        .unwrap();
+    rec.attach(
+        7_500_000_000,
+        "knee_sim/wear/cycle_000000.json",
+        "application/json",
+        blob.clone(),
+    )
+    .unwrap();
     let stats = rec.close().unwrap();
     assert_eq!(stats.messages, 401 + 101);
     let info = record::info(&file).unwrap();
     assert_eq!(info.message_count, 502);
+    // Attachments: what was attached, in file order; not counted as messages.
+    let att: Vec<(&str, &str, u64, u64, u64)> = info
+        .attachments
+        .iter()
+        .map(|a| {
+            (
+                a.name.as_str(),
+                a.media_type.as_str(),
+                a.size_bytes,
+                a.log_time_ns,
+                a.create_time_ns,
+            )
+        })
+        .collect();
+    assert_eq!(
+        att,
+        [
+            (
+                "notes/run.txt",
+                "text/plain",
+                notes.len() as u64,
+                6_000_000_000,
+                6_000_000_000
+            ),
+            (
+                "knee_sim/wear/cycle_000000.json",
+                "application/json",
+                5000,
+                7_500_000_000,
+                7_500_000_000
+            ),
+        ]
+    );
+    // the `mcap` crate's summary index lists the same
+    let idx = mcap_summary(&file).attachment_indexes;
+    assert_eq!(idx.len(), 2);
+    for (a, i) in info.attachments.iter().zip(&idx) {
+        assert_eq!(
+            (&a.name, a.size_bytes, a.log_time_ns),
+            (&i.name, i.data_size, i.log_time)
+        );
+    }
     assert_eq!(info.start_ns, Some(5_000_000_000));
     assert_eq!(info.end_ns, Some(7_000_000_000));
     assert!((info.duration_s - 2.0).abs() < 1e-12);
@@ -135,6 +189,19 @@ fn info_reports_topics_counts_rates() {
     assert!(text.contains("Duration:          2.000s"), "{text}");
     assert!(text.contains("Topic: /knee/femur_pose"), "{text}");
     assert!(text.contains("Serialization Format: cdr"), "{text}");
+    assert!(text.contains("Attachments:       2 (4.9 KiB)"), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.contains("Attachment: knee_sim/wear/cycle_000000.json"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(line.contains("Media type: application/json"), "{line}");
+    assert!(line.contains("Size:    4.9 KiB"), "{line}");
+    // 7.5 s after the epoch
+    assert!(
+        line.contains("Log time: Jan  1 1970 00:00:07.500"),
+        "{line}"
+    );
+    assert!(text.contains("Attachment: notes/run.txt"), "{text}");
 }
 
 #[test]
@@ -438,6 +505,81 @@ fn corrupted_chunk_is_reported_skipped_and_counted() {
 }
 
 #[test]
+fn corrupted_attachment_is_reported_and_recovery_keeps_the_others() {
+    let dir = scratch("attach");
+    let good = dir.join("good.mcap");
+    let rec = Recorder::create(&good, RecordOptions::default()).unwrap();
+    let ch = rec
+        .channel::<Float64>("/knee/flexion_angle", Qos::ros_default())
+        .unwrap();
+    let bodies: Vec<Vec<u8>> = (0..3u8)
+        .map(|k| vec![b'a' + k; 1000 + k as usize])
+        .collect();
+    for i in 0..300u64 {
+        rec.write(&ch, i * 10_000_000, &Float64 { data: i as f64 })
+            .unwrap();
+        if i % 100 == 99 {
+            let k = (i / 100) as usize;
+            rec.attach(
+                i * 10_000_000,
+                &format!("a{k}.bin"),
+                "application/octet-stream",
+                bodies[k].clone(),
+            )
+            .unwrap();
+        }
+    }
+    rec.close().unwrap();
+    let idx = mcap_summary(&good).attachment_indexes;
+    assert_eq!(idx.len(), 3);
+    // Flip a byte of the second attachment's data: its CRC fails.
+    let mut bytes = std::fs::read(&good).unwrap();
+    let at = (idx[1].offset + idx[1].length / 2) as usize;
+    bytes[at] ^= 0xff;
+    let bad = dir.join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let msg = bad_message(record::info(&bad).unwrap_err());
+    assert!(
+        msg.contains(&format!("attachment at byte {}", idx[1].offset)),
+        "{msg}"
+    );
+    assert!(msg.contains("--recover"), "{msg}");
+    let out = dir.join("bad.recovered.mcap");
+    let r = record::recover(&bad, &out).unwrap();
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (2, 1), "{r:?}");
+    assert_eq!(r.messages_kept, 300);
+    assert_eq!(r.dropped.len(), 1, "{r:?}");
+    assert_eq!(r.dropped[0].offset, idx[1].offset);
+    assert_eq!(r.dropped[0].bytes, idx[1].length);
+    assert!(
+        r.dropped[0].reason.starts_with("corrupt attachment"),
+        "{r:?}"
+    );
+    // The survivors, read back by the `mcap` crate through the new summary index.
+    let out_bytes = std::fs::read(&out).unwrap();
+    let s = mcap::Summary::read(&out_bytes).unwrap().expect("a summary");
+    let kept: Vec<(String, Vec<u8>, u64)> = s
+        .attachment_indexes
+        .iter()
+        .map(|i| {
+            let a = mcap::read::attachment(&out_bytes, i).unwrap();
+            (a.name, a.data.into_owned(), a.log_time)
+        })
+        .collect();
+    assert_eq!(
+        kept,
+        [
+            ("a0.bin".to_string(), bodies[0].clone(), 990_000_000),
+            ("a2.bin".to_string(), bodies[2].clone(), 2_990_000_000),
+        ]
+    );
+    assert_eq!(record::info(&out).unwrap().attachments.len(), 2);
+    // A complete file keeps all of them.
+    let r = record::recover(&good, dir.join("same.mcap")).unwrap();
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (3, 0));
+}
+
+#[test]
 fn not_mcap_files_are_one_line_errors() {
     let dir = scratch("notmcap");
     for (name, content) in [
@@ -484,6 +626,7 @@ fn info_command() {
     assert_eq!(v["topics"][0]["type"], "std_msgs/msg/Float64");
     assert_eq!(v["topics"][0]["serialization_format"], "cdr");
     assert!((v["topics"][0]["rate_hz"].as_f64().unwrap() - 100.0).abs() < 1e-9);
+    assert_eq!(v["attachments"], serde_json::json!([]));
 
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.join("cut.mcap");
