@@ -94,6 +94,7 @@ fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_ev
                 band_rebuilds: a.band_rebuilds - before.band_rebuilds,
                 exact_queries: a.exact_queries - before.exact_queries,
                 nodes_tested: a.nodes_tested - before.nodes_tested,
+                nodes_rebuilt: a.nodes_rebuilt - before.nodes_rebuilt,
             };
         }
     }

@@ -189,9 +189,13 @@ fn run(kind: &str, domain: u16, secs: f64) {
         summary.sim_time / summary.compute_time.max(1e-12)
     );
     println!(
-        "  poses received {} ({:.1} Hz), overruns {}",
+        "  poses received {} ({:.1} Hz), overruns {}; integrator steps {} accepted, {} rejected ({:.0} per simulated s)",
         arrivals.len(),
         arrivals.len() as f64 / secs,
-        summary.overruns
+        summary.overruns,
+        summary.physics.accepted_steps,
+        summary.physics.rejected_steps,
+        (summary.physics.accepted_steps + summary.physics.rejected_steps) as f64
+            / summary.sim_time.max(1e-9)
     );
 }

@@ -40,14 +40,21 @@ fn main() {
     println!(
         "realtime: complete model, built-in implant and gait, friction B2, ligaments on; \
          {reps} repetitions of one 1.1 s cycle after a warm-up cycle; load average {}",
-        load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
     );
     println!("| h | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
     println!("|---|---|---|---|---|");
     for h in sizes {
         let mut p = Params::default();
         p.contact.mesh_size = h * 1e-3;
-        assert_eq!(p.friction.model.as_str(), "B2", "the default friction model");
+        assert_eq!(
+            p.friction.model.as_str(),
+            "B2",
+            "the default friction model"
+        );
         let gait = Gait::builtin(&p.gait).expect("built-in gait");
         let cycle = p.gait.cycle_duration;
         let mut sim = Simulation::from_params(&p).expect("default model");

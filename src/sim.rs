@@ -148,6 +148,9 @@ pub trait ContactStage: Send {
     fn detection_stats(&self) -> Option<crate::contact::DetectionStats> {
         None
     }
+    /// Forget any state kept between evaluations (coherence lists), so the next
+    /// evaluation starts from scratch — after the pose jumped (a restart).
+    fn forget(&mut self) {}
 }
 
 /// Per-component error scales of the integrator (see the module docs).
@@ -518,6 +521,10 @@ impl ContactStage for EfContact {
     fn detection_stats(&self) -> Option<crate::contact::DetectionStats> {
         Some(self.scratch.stats())
     }
+
+    fn forget(&mut self) {
+        self.scratch.reset();
+    }
 }
 
 /// Consecutive minimum-step hits after which the run is declared diverged.
@@ -649,6 +656,24 @@ impl Simulation {
         y[1] = x0.y + 0.5 * (lo + hi);
         self.state.y = y;
         self.evaluate(input)
+    }
+
+    /// Start again from state `y` at time `t` without rebuilding the model: the scratch
+    /// data, the contact's coherence lists, the step-size controller (back to
+    /// `max_step`) and the divergence counter are reset; the wear accumulators and the
+    /// integrator's counters are kept. Cheap (no geometry is rebuilt), for a node that
+    /// restarts after a divergence or a clock jump.
+    pub fn restart(&mut self, y: [f64; DIM], t: f64) {
+        self.state.y = y;
+        self.state.t = t;
+        self.data = Data::default();
+        self.last_step = 0.0;
+        self.consecutive_min_hits = 0;
+        self.integrator
+            .set_next_step(self.model.params.integrator.max_step);
+        if let Some(c) = self.contact.as_deref_mut() {
+            c.forget();
+        }
     }
 
     /// Integrator counters.

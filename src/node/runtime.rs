@@ -180,6 +180,8 @@ pub struct RunSummary {
     pub overruns: u64,
     /// Wall time spent inside `advance_to` [s].
     pub compute_time: f64,
+    /// The physics' integrator counters at the end.
+    pub physics: super::physics::PhysicsStats,
 }
 
 // ---------------------------------------------------------------------------------
@@ -537,6 +539,7 @@ struct PhysicsResult {
     divergences: u64,
     overruns: u64,
     compute: f64,
+    stats: super::physics::PhysicsStats,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -935,6 +938,7 @@ fn physics_thread(
         divergences,
         overruns,
         compute: compute.as_secs_f64(),
+        stats: physics.stats(),
     }
 }
 
@@ -1484,5 +1488,6 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         divergences: pr.divergences,
         overruns: pr.overruns,
         compute_time: pr.compute,
+        physics: pr.stats,
     })
 }

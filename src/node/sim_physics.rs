@@ -124,6 +124,11 @@ pub struct SimPhysics {
     cycle_start: f64,
     pending: Option<WearSnapshot>,
     surfaces: Vec<Surface>,
+    /// The state the model was built in (femur above its resting place), restored by
+    /// [`NodePhysics::reset`].
+    initial: [f64; crate::sim::DIM],
+    /// Settle the femur on the insert under the first input of the next increment.
+    needs_rest: bool,
 }
 
 impl SimPhysics {
@@ -151,11 +156,13 @@ impl SimPhysics {
             },
         ];
         Ok(SimPhysics {
+            initial: sim.state.y,
             sim,
             params: params.clone(),
             cycle_start: 0.0,
             pending: None,
             surfaces,
+            needs_rest: true,
         })
     }
 
@@ -188,9 +195,11 @@ impl NodePhysics for SimPhysics {
 
     fn advance_to(&mut self, t: f64, input: &dyn InputSource) -> Result<()> {
         let inp = Adapter(input);
-        if self.sim.stats().accepted == 0 && self.sim.state.t <= self.cycle_start {
-            // first call: rest on the insert under the first input
+        if self.needs_rest {
+            // first call after construction or a reset: rest on the insert under the
+            // first input
             self.sim.rest_on_insert(&inp)?;
+            self.needs_rest = false;
         }
         let cycle = self.params.gait.cycle_duration;
         while self.sim.state.t < t {
@@ -214,16 +223,11 @@ impl NodePhysics for SimPhysics {
     }
 
     fn reset(&mut self, t: f64) {
-        if let Ok(fresh) = Simulation::from_params(&self.params) {
-            let wear = std::mem::take(&mut self.sim.state.wear);
-            self.sim = fresh;
-            if wear.len() == self.sim.state.wear.len() {
-                self.sim.state.wear = wear;
-            }
-        }
-        self.sim.state.t = t;
+        // no rebuild (that took ~1 s of geometry and maps at 0.4 mm, during which the
+        // node fell behind its clock): the initial state again, wear kept
+        self.sim.restart(self.initial, t);
         self.cycle_start = t;
-        self.sim.data = Default::default();
+        self.needs_rest = true;
     }
 
     fn set_parameter(&mut self, name: &str, value: &serde_yaml_ng::Value) -> Result<()> {
