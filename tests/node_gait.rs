@@ -7,7 +7,6 @@
 
 mod common;
 
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -286,43 +285,6 @@ fn spawn_node(domain: &str, args: &[&str]) -> Child {
         .expect("spawn knee_sim node")
 }
 
-/// Wait for the child with a deadline; its status and stderr.
-fn finish(
-    mut child: Child,
-    deadline: Duration,
-    lines: std::sync::mpsc::Receiver<String>,
-) -> (bool, String) {
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break Some(s);
-        }
-        if start.elapsed() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    // Every line, up to the end of the child's stderr.
-    let text: Vec<String> = lines.iter().collect();
-    (status.is_some_and(|s| s.success()), text.join("\n"))
-}
-
-/// The child's stderr lines, as they come.
-fn stderr_lines(child: &mut Child) -> std::sync::mpsc::Receiver<String> {
-    let err = child.stderr.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
 /// What a recording of the real node must hold: poses (frame tibia) and contact
 /// states, the gait inputs, read by the crate's reader and by Python.
 fn check_real_recording(out: &Path, log: &str) {
@@ -408,7 +370,7 @@ fn real_node_records_the_walking_bag_and_closes_on_duration_and_signals() {
         ],
     );
     let lines = stderr_lines(&mut child);
-    let (ok, log) = finish(child, Duration::from_secs(120), lines);
+    let (ok, log) = finish(child, lines, Duration::from_secs(120));
     assert!(ok, "knee_sim node failed:\n{log}");
     assert!(log.contains("recorded "), "{log}");
     assert!(!log.contains("DROPPED"), "{log}");
@@ -458,7 +420,7 @@ fn real_node_records_the_walking_bag_and_closes_on_duration_and_signals() {
         );
         // SAFETY: kill(2) on our own child's pid.
         assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
-        let (ok, rest) = finish(child, Duration::from_secs(60), lines);
+        let (ok, rest) = finish(child, lines, Duration::from_secs(60));
         let log = format!("{}\n{rest}", log.join("\n"));
         assert!(ok, "knee_sim node after signal {sig}:\n{log}");
         assert!(log.contains("stop requested"), "{log}");

@@ -16,13 +16,15 @@
 //! Opens DDS participants: run inside the loopback-only namespace
 //! (`launch_scripts/netns.sh cargo test --test record_roundtrip`).
 
+mod common;
+
 use std::collections::BTreeSet;
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::process::{Command, Stdio};
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
+use common::{finish, stderr_lines};
 use knee_sim::msgs::geometry_msgs::{PoseStamped, WrenchStamped};
 use knee_sim::msgs::std_msgs::Float64;
 use knee_sim::node::netns;
@@ -46,38 +48,6 @@ fn messages(path: &Path) -> Vec<RawMessage> {
         .unwrap()
         .collect::<knee_sim::Result<Vec<_>>>()
         .unwrap()
-}
-
-/// The child's stderr lines, as they come.
-fn stderr_lines(child: &mut Child) -> Receiver<String> {
-    let err = child.stderr.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
-/// Wait until the child exits (killed after `deadline`); success and its stderr.
-fn finish(mut child: Child, lines: Receiver<String>, deadline: Duration) -> (bool, String) {
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break Some(s);
-        }
-        if start.elapsed() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let text: Vec<String> = lines.iter().collect();
-    (status.is_some_and(|s| s.success()), text.join("\n"))
 }
 
 fn temp_dir() -> PathBuf {

@@ -121,3 +121,41 @@ pub fn run_python(py: &PathBuf, script: &str, args: &[&str], deadline: Duration)
     );
     (out.status.success(), text)
 }
+
+/// The child's stderr lines, as they come (read on a thread of their own).
+pub fn stderr_lines(child: &mut std::process::Child) -> std::sync::mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let err = child.stderr.take().expect("stderr piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Wait until the child exits (killed after `deadline`): whether it succeeded, and
+/// every line of its stderr up to the end.
+pub fn finish(
+    mut child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    deadline: Duration,
+) -> (bool, String) {
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("child status") {
+            break Some(s);
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let text: Vec<String> = lines.iter().collect();
+    (status.is_some_and(|s| s.success()), text.join("\n"))
+}
