@@ -814,7 +814,26 @@ fn curves_missing(ok: &[(&Case, &CaseOutput)]) -> Vec<String> {
         .collect()
 }
 
-fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
+/// One panel kind of a two-panel curve figure: its axes and the curve of a case.
+struct PanelKind<'a> {
+    x: &'a str,
+    y: &'a str,
+    /// Title of the panel that overlays every case.
+    overlay_title: &'a str,
+    /// Suffix of a single case's panel title.
+    case_title: &'a str,
+    curve: &'a dyn Fn(&CaseOutput) -> Vec<(f64, f64)>,
+}
+
+/// A figure of two panel kinds over the cases' steady-cycle trajectories: both panels
+/// with every case overlaid, or a pair of panels per case (lettered in order).
+fn curve_pair_figure(
+    ctx: &Ctx,
+    f: &CurveFigureSpec,
+    overlay_default: bool,
+    default_title: &str,
+    kinds: [PanelKind; 2],
+) -> (Option<Figure>, Vec<String>) {
     let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
     let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
     let missing = curves_missing(&ok);
@@ -831,20 +850,38 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
     if ok.is_empty() {
         return (None, notes);
     }
-    let locus = |title: &str| {
-        LinePlot::new(
-            title,
-            Axis::linear("Z, medial–lateral [mm]"),
-            Axis::linear("X, anterior [mm]"),
-        )
-    };
-    let rot = |title: &str| {
-        LinePlot::new(
-            title,
-            Axis::linear("θ abduction–adduction [°]"),
-            Axis::linear("ψ internal–external rotation [°]"),
-        )
-    };
+    let plot =
+        |k: &PanelKind, title: &str| LinePlot::new(title, Axis::linear(k.x), Axis::linear(k.y));
+    let mut panels = Vec::new();
+    if f.overlay.unwrap_or(overlay_default) {
+        for k in &kinds {
+            let mut p = plot(k, k.overlay_title);
+            for (c, o) in &ok {
+                p.series.push(Series::new(c.name.clone(), (k.curve)(o)));
+            }
+            panels.push(p);
+        }
+    } else {
+        for (i, (c, o)) in ok.iter().enumerate() {
+            for (j, k) in kinds.iter().enumerate() {
+                let title = format!("{} {}: {}", letter(2 * i + j), c.name, k.case_title);
+                panels.push(
+                    plot(k, &title)
+                        .with_series(Series::new("", (k.curve)(o)))
+                        .with_legend(Legend::Hidden),
+                );
+            }
+        }
+    }
+    let mut fig = Figure::new(
+        f.title.clone().unwrap_or_else(|| default_title.into()),
+        panels,
+    );
+    fig.columns = 2;
+    (Some(fig), notes)
+}
+
+fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
     let xz = |o: &CaseOutput| -> Vec<(f64, f64)> {
         o.trajectory
             .iter()
@@ -857,58 +894,31 @@ fn loci_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) 
             .map(|s| (s.q[1].to_degrees(), s.q[2].to_degrees()))
             .collect()
     };
-    let mut panels = Vec::new();
-    if f.overlay.unwrap_or(true) {
-        let mut a = locus("Femur centre, transverse plane");
-        let mut b = rot("Internal–external vs ab/adduction rotation");
-        for (c, o) in &ok {
-            a.series.push(Series::new(c.name.clone(), xz(o)));
-            b.series.push(Series::new(c.name.clone(), angles(o)));
-        }
-        panels.push(a);
-        panels.push(b);
-    } else {
-        for (i, (c, o)) in ok.iter().enumerate() {
-            let t = format!("{} {}", letter(i), c.name);
-            panels.push(
-                locus(&format!("{t}: femur centre"))
-                    .with_series(Series::new("", xz(o)))
-                    .with_legend(Legend::Hidden),
-            );
-            panels.push(
-                rot(&format!("{t}: rotations"))
-                    .with_series(Series::new("", angles(o)))
-                    .with_legend(Legend::Hidden),
-            );
-        }
-    }
-    let mut fig = Figure::new(
-        f.title
-            .clone()
-            .unwrap_or_else(|| "Femur trajectory over the steady cycle".into()),
-        panels,
-    );
-    fig.columns = 2;
-    (Some(fig), notes)
+    curve_pair_figure(
+        ctx,
+        f,
+        true,
+        "Femur trajectory over the steady cycle",
+        [
+            PanelKind {
+                x: "Z, medial–lateral [mm]",
+                y: "X, anterior [mm]",
+                overlay_title: "Femur centre, transverse plane",
+                case_title: "femur centre",
+                curve: &xz,
+            },
+            PanelKind {
+                x: "θ abduction–adduction [°]",
+                y: "ψ internal–external rotation [°]",
+                overlay_title: "Internal–external vs ab/adduction rotation",
+                case_title: "rotations",
+                curve: &angles,
+            },
+        ],
+    )
 }
 
 fn phase_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>) {
-    let (ok, failed) = ctx.ok_cases(f.cases.as_deref());
-    let mut notes: Vec<String> = failed_note(&failed).into_iter().collect();
-    let missing = curves_missing(&ok);
-    if !missing.is_empty() {
-        notes.push(format!(
-            "No trajectory returned for: {}.",
-            missing.join(", ")
-        ));
-    }
-    let ok: Vec<_> = ok
-        .into_iter()
-        .filter(|(_, o)| !o.trajectory.is_empty())
-        .collect();
-    if ok.is_empty() {
-        return (None, notes);
-    }
     let av = |o: &CaseOutput| -> Vec<(f64, f64)> {
         o.trajectory
             .iter()
@@ -921,42 +931,28 @@ fn phase_figure(ctx: &Ctx, f: &CurveFigureSpec) -> (Option<Figure>, Vec<String>)
             .map(|s| (norm3(&s.x) * 1e3, norm3(&s.v) * 1e3))
             .collect()
     };
-    let pa = |t: &str| LinePlot::new(t, Axis::linear("|Ẋ| [mm/s]"), Axis::linear("|Ẍ| [m/s²]"));
-    let pb = |t: &str| LinePlot::new(t, Axis::linear("|X| [mm]"), Axis::linear("|Ẋ| [mm/s]"));
-    let mut panels = Vec::new();
-    if f.overlay.unwrap_or(false) {
-        let mut a = pa("Acceleration vs velocity");
-        let mut b = pb("Velocity vs position");
-        for (c, o) in &ok {
-            a.series.push(Series::new(c.name.clone(), av(o)));
-            b.series.push(Series::new(c.name.clone(), vx(o)));
-        }
-        panels.push(a);
-        panels.push(b);
-    } else {
-        for (i, (c, o)) in ok.iter().enumerate() {
-            let t = format!("{} {}", letter(2 * i), c.name);
-            let u = format!("{} {}", letter(2 * i + 1), c.name);
-            panels.push(
-                pa(&format!("{t}: |Ẍ| vs |Ẋ|"))
-                    .with_series(Series::new("", av(o)))
-                    .with_legend(Legend::Hidden),
-            );
-            panels.push(
-                pb(&format!("{u}: |Ẋ| vs |X|"))
-                    .with_series(Series::new("", vx(o)))
-                    .with_legend(Legend::Hidden),
-            );
-        }
-    }
-    let mut fig = Figure::new(
-        f.title
-            .clone()
-            .unwrap_or_else(|| "Phase portraits of the femur over the steady cycle".into()),
-        panels,
-    );
-    fig.columns = 2;
-    (Some(fig), notes)
+    curve_pair_figure(
+        ctx,
+        f,
+        false,
+        "Phase portraits of the femur over the steady cycle",
+        [
+            PanelKind {
+                x: "|Ẋ| [mm/s]",
+                y: "|Ẍ| [m/s²]",
+                overlay_title: "Acceleration vs velocity",
+                case_title: "|Ẍ| vs |Ẋ|",
+                curve: &av,
+            },
+            PanelKind {
+                x: "|X| [mm]",
+                y: "|Ẋ| [mm/s]",
+                overlay_title: "Velocity vs position",
+                case_title: "|Ẋ| vs |X|",
+                curve: &vx,
+            },
+        ],
+    )
 }
 
 /// At most about `2·n` points of a curve: per bucket of equal x width, the first and
