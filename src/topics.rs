@@ -24,6 +24,13 @@ pub const FRICTION: &str = "/knee/friction";
 pub const WEAR: &str = "/knee/wear";
 /// Output: damaged nodes, `sensor_msgs/msg/PointCloud2` (transient-local).
 pub const WEAR_MAP: &str = "/knee/wear_map";
+/// Output, once: the implant surfaces, `visualization_msgs/msg/MarkerArray`
+/// (transient-local).
+pub const SURFACES: &str = "/knee/surfaces";
+/// Output: `diagnostic_msgs/msg/DiagnosticArray`, once a second.
+pub const DIAGNOSTICS: &str = "/diagnostics";
+/// Input with `use_sim_time`: `rosgraph_msgs/msg/Clock`.
+pub const CLOCK: &str = "/clock";
 
 /// QoS of every topic but the wear map: the ROS 2 default.
 pub const QOS: Qos = Qos::ros_default();

@@ -52,21 +52,29 @@ use crate::params::{OverrunPolicy, Params};
 use crate::record::{Channel, Qos, Recorder};
 use crate::Error;
 
-/// Default topic names, relative to the node's namespace unless absolute.
+/// Default topic names, relative to the node's namespace unless absolute: the names of
+/// [`crate::topics`] (as recordings name them) without their leading `/`, except the
+/// global `/tf`, `/diagnostics` and `/clock`.
 pub mod topics {
-    pub const FLEXION: &str = "knee/flexion_angle";
-    pub const LOAD: &str = "knee/femur_load";
-    pub const POSE: &str = "knee/femur_pose";
-    pub const TWIST: &str = "knee/femur_twist";
-    pub const PRESSURE: &str = "knee/contact_pressure";
-    pub const CONTACT: &str = "knee/contact";
-    pub const FRICTION: &str = "knee/friction";
-    pub const WEAR: &str = "knee/wear";
-    pub const WEAR_MAP: &str = "knee/wear_map";
-    pub const SURFACES: &str = "knee/surfaces";
-    pub const TF: &str = "/tf";
-    pub const DIAGNOSTICS: &str = "/diagnostics";
-    pub const CLOCK: &str = "/clock";
+    use crate::topics as abs;
+
+    const fn relative(name: &'static str) -> &'static str {
+        name.split_at(1).1
+    }
+
+    pub const FLEXION: &str = relative(abs::FLEXION_ANGLE);
+    pub const LOAD: &str = relative(abs::FEMUR_LOAD);
+    pub const POSE: &str = relative(abs::FEMUR_POSE);
+    pub const TWIST: &str = relative(abs::FEMUR_TWIST);
+    pub const PRESSURE: &str = relative(abs::CONTACT_PRESSURE);
+    pub const CONTACT: &str = relative(abs::CONTACT);
+    pub const FRICTION: &str = relative(abs::FRICTION);
+    pub const WEAR: &str = relative(abs::WEAR);
+    pub const WEAR_MAP: &str = relative(abs::WEAR_MAP);
+    pub const SURFACES: &str = relative(abs::SURFACES);
+    pub const TF: &str = abs::TF;
+    pub const DIAGNOSTICS: &str = abs::DIAGNOSTICS;
+    pub const CLOCK: &str = abs::CLOCK;
 }
 
 /// Parameters the node lets change while it runs (validated by `Params::with`, applied
