@@ -132,6 +132,22 @@ fn run(kind: &str, domain: u16, secs: f64) {
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
         }
     });
+    // Stall probe: how often a thread that sleeps 1 ms wakes more than 5 ms late (the
+    // machine's own scheduling stalls, which no node can hide).
+    let (r3, stalls) = (running.clone(), Arc::new(Mutex::new(Vec::<f64>::new())));
+    let s3 = stalls.clone();
+    let probe = std::thread::spawn(move || {
+        let mut prev = Instant::now();
+        while r3.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(1));
+            let now = Instant::now();
+            let ms = (now - prev).as_secs_f64() * 1e3;
+            if ms > 5.0 {
+                s3.lock().unwrap().push(ms);
+            }
+            prev = now;
+        }
+    });
     let mut arrivals: Vec<(i64, Instant)> = Vec::new();
     let end = Instant::now() + Duration::from_secs_f64(secs);
     while Instant::now() < end {
@@ -142,6 +158,7 @@ fn run(kind: &str, domain: u16, secs: f64) {
     }
     running.store(false, Ordering::SeqCst);
     feeder.join().unwrap();
+    probe.join().unwrap();
     stop.store(true, Ordering::SeqCst);
     let summary = node.join().unwrap().expect("node");
 
@@ -187,6 +204,12 @@ fn run(kind: &str, domain: u16, secs: f64) {
         summary.sim_time,
         summary.wall_time,
         summary.sim_time / summary.compute_time.max(1e-12)
+    );
+    let stalls = stalls.lock().unwrap().clone();
+    println!(
+        "  machine stalls: a 1 ms sleep woke > 5 ms late {} times (worst {:.1} ms)",
+        stalls.len(),
+        stalls.iter().copied().fold(0.0, f64::max)
     );
     println!(
         "  poses received {} ({:.1} Hz), overruns {}; integrator steps {} accepted, {} rejected ({:.0} per simulated s)",

@@ -865,9 +865,13 @@ fn physics_thread(
                 ));
             }
         }
+        // Waits re-check under the lock that no input came since `known` was read: a
+        // sample pushed (and notified) in between would otherwise sleep out the timeout.
         let Some(target) = target else {
             let g = sh.inputs.lock();
-            let _ = sh.inputs.cv.wait_timeout(g, Duration::from_millis(5));
+            if g.known_until() == known {
+                let _ = sh.inputs.cv.wait_timeout(g, Duration::from_millis(5));
+            }
             continue;
         };
         if target <= t + 1e-9 {
@@ -879,7 +883,9 @@ fn physics_thread(
                 Duration::from_secs_f64(dt.clamp(0.0002, 0.005))
             };
             let g = sh.inputs.lock();
-            let _ = sh.inputs.cv.wait_timeout(g, wait);
+            if g.known_until() == known {
+                let _ = sh.inputs.cv.wait_timeout(g, wait);
+            }
             continue;
         }
 
