@@ -305,9 +305,10 @@ def faults_scenario(peer):
     # A valid but (for the test double) diverging load.
     peer.run(0.05, t0, lambda t: {"fy": -500.0, "fx": 9500.0}, rate=100.0)
     peer.run(0.45, t0, normal)
-    # Silence longer than input_timeout (0.3 s), then inputs again.
+    # Silence longer than input_timeout (0.3 s), then inputs again. The rate is taken
+    # over 1.2 s of it, so one of this VM's ~0.1 s stalls costs under 10 %.
     t_sil = time.time() - t0
-    peer.run(0.8, t0, normal, silent=(t_sil, t_sil + 0.8))
+    peer.run(1.6, t0, normal, silent=(t_sil, t_sil + 1.6))
     t_back = time.time() - t0
     peer.run(1.2, t0, normal)
     end = time.time() + 0.3
@@ -337,7 +338,7 @@ def faults_scenario(peer):
     check(all(s.name == "knee_sim" for s in logs), "rosout logger name")
     # The node kept serving: poses through the silence and after everything.
     poses = g["pose"]
-    r_sil = rate_in(poses, t0 + t_sil + 0.35, t0 + t_sil + 0.75)
+    r_sil = rate_in(poses, t0 + t_sil + 0.35, t0 + t_sil + 1.55)
     r_end = rate_in(poses, t0 + t_back + 0.2, t0 + t_back + 1.1)
     report["pose_rate_silence"], report["pose_rate_end"] = r_sil, r_end
     check(r_sil > 150, f"pose rate during the input timeout {r_sil:.1f} Hz (the node must hold and go on)")
