@@ -193,30 +193,55 @@ impl Figure {
 
     /// Write the figure as PNG to `path`.
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let io = |m: String| Error::io(path, std::io::Error::other(m));
-        let cols = self.columns.max(1);
-        let rows = self.panels.len().div_ceil(cols).max(1);
-        let title_h = if self.title.is_empty() { 0 } else { 40 };
-        let size = (
-            self.panel_size.0 * cols as u32,
-            self.panel_size.1 * rows as u32 + title_h,
-        );
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
-        let body = if self.title.is_empty() {
-            root.clone()
-        } else {
-            root.titled(&self.title, ("sans-serif", 24))
-                .map_err(|e| io(e.to_string()))?
-        };
-        let areas = body.split_evenly((rows, cols));
-        for (panel, area) in self.panels.iter().zip(areas.iter()) {
-            draw_panel_any(area, panel).map_err(io)?;
-        }
-        root.present().map_err(|e| io(e.to_string()))?;
-        Ok(())
+        #[allow(clippy::redundant_closure)]
+        // the fn item is not general enough over the area lifetime
+        write_grid_png(
+            path,
+            &self.title,
+            self.columns,
+            self.panel_size,
+            &self.panels,
+            |area, panel| draw_panel_any(area, panel),
+        )
     }
+}
+
+/// Lay `panels` out on a grid of `columns` (rows as needed) of `panel_size` pixels each,
+/// under a title bar when `title` is not empty, draw each with `draw`, and write the
+/// PNG to `path`.
+fn write_grid_png<P>(
+    path: &Path,
+    title: &str,
+    columns: usize,
+    panel_size: (u32, u32),
+    panels: &[P],
+    draw: impl Fn(
+        &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+        &P,
+    ) -> std::result::Result<(), String>,
+) -> Result<()> {
+    register_fonts();
+    let io = |m: String| Error::io(path, std::io::Error::other(m));
+    let cols = columns.max(1);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let title_h = if title.is_empty() { 0 } else { 40 };
+    let size = (
+        panel_size.0 * cols as u32,
+        panel_size.1 * rows as u32 + title_h,
+    );
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
+    let body = if title.is_empty() {
+        root.clone()
+    } else {
+        root.titled(title, ("sans-serif", 24))
+            .map_err(|e| io(e.to_string()))?
+    };
+    for (panel, area) in panels.iter().zip(body.split_evenly((rows, cols)).iter()) {
+        draw(area, panel).map_err(io)?;
+    }
+    root.present().map_err(|e| io(e.to_string()))?;
+    Ok(())
 }
 
 /// The i-th colour of the figure palette (colour-blind-safe, Okabe–Ito order).
@@ -563,32 +588,14 @@ impl MapFigure {
 
     /// Write the figure as PNG to `path`.
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let io = |m: String| Error::io(path, std::io::Error::other(m));
-        let cols = self.columns.max(1);
-        let rows = self.panels.len().div_ceil(cols).max(1);
-        let title_h = if self.title.is_empty() { 0 } else { 40 };
-        let size = (
-            self.panel_size.0 * cols as u32,
-            self.panel_size.1 * rows as u32 + title_h,
-        );
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
-        let body = if self.title.is_empty() {
-            root.clone()
-        } else {
-            root.titled(&self.title, ("sans-serif", 24))
-                .map_err(|e| io(e.to_string()))?
-        };
-        for (panel, area) in self
-            .panels
-            .iter()
-            .zip(body.split_evenly((rows, cols)).iter())
-        {
-            draw_map_panel(area, panel).map_err(|e| io(e.to_string()))?;
-        }
-        root.present().map_err(|e| io(e.to_string()))?;
-        Ok(())
+        write_grid_png(
+            path,
+            &self.title,
+            self.columns,
+            self.panel_size,
+            &self.panels,
+            |area, panel| draw_map_panel(area, panel).map_err(|e| e.to_string()),
+        )
     }
 }
 
