@@ -998,16 +998,23 @@ impl InputSide {
             r.rec.write(&r.flexion, receive_ns, ns, msg);
         }
         let r = self.inputs.lock().push_flexion(t, msg.data);
+        self.outcome(r, &self.flexion_topic, || {
+            format!("flexion = {} rad", msg.data)
+        });
+    }
+
+    /// Wake the physics for an accepted sample; say why a rejected one was dropped
+    /// (`what`: the offending values), rate-limited per reason.
+    fn outcome(&self, r: Result<(), Rejection>, topic: &str, what: impl FnOnce() -> String) {
         match r {
             Ok(()) => self.inputs.cv.notify_all(),
             Err(why) => self.log.limited(
                 LogLevel::Warn,
                 why.key(),
                 &format!(
-                    "{} message dropped ({}): flexion = {} rad; going on with the last good input",
-                    self.flexion_topic,
+                    "{topic} message dropped ({}): {}; going on with the last good input",
                     why.describe(),
-                    msg.data
+                    what()
                 ),
             ),
         }
@@ -1039,19 +1046,12 @@ impl InputSide {
             Vector3::new(f.x, f.y, f.z),
             Vector3::new(m.x, m.y, m.z),
         );
-        match r {
-            Ok(()) => self.inputs.cv.notify_all(),
-            Err(why) => self.log.limited(
-                LogLevel::Warn,
-                why.key(),
-                &format!(
-                    "{} message dropped ({}): force = ({}, {}, {}) N, moment = ({}, {}, {}) N·m; going on with the last good input",
-                    self.load_topic,
-                    why.describe(),
-                    f.x, f.y, f.z, m.x, m.y, m.z
-                ),
-            ),
-        }
+        self.outcome(r, &self.load_topic, || {
+            format!(
+                "force = ({}, {}, {}) N, moment = ({}, {}, {}) N·m",
+                f.x, f.y, f.z, m.x, m.y, m.z
+            )
+        });
     }
 }
 
