@@ -2,7 +2,9 @@
 //! sweep of poses on the built-in implant and the real GC6 implant; the SIMD kernel
 //! against the scalar one; coherence and block culling against full passes.
 
-use std::path::PathBuf;
+mod support;
+
+use support::gc6_dir;
 
 use knee_sim::contact::simd::Kernel;
 use knee_sim::contact::{sequence, ContactModel, FemurState, NoFriction};
@@ -10,24 +12,6 @@ use knee_sim::geometry::StlFrame;
 use knee_sim::kinematics;
 use knee_sim::Params;
 use nalgebra::Vector3;
-
-/// `reference/gc6_dm` of the shared project directory, looked up as `../shared` of the
-/// crate (and of its parent, for worktrees). `None` (with a note) when absent, unless
-/// CI=true, where it must exist.
-fn gc6_dir() -> Option<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for base in [root.join("../shared"), root.join("../../shared")] {
-        let d = base.join("reference/gc6_dm");
-        if d.join("Femoral_Component_contact.stl").exists() {
-            return Some(d);
-        }
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but ../shared/reference/gc6_dm is missing");
-    }
-    eprintln!("note: ../shared/reference/gc6_dm not found; skipping the GC6 checks");
-    None
-}
 
 fn builtin(h: f64) -> ContactModel {
     let mut p = Params::default();

@@ -2,15 +2,11 @@
 //! out here independently of the library (Table 1, eq. 10, 12–14; defaults μ_c = 0.065,
 //! μ_s = 0.1, v0 = 5 mm/s, ξ = 10 s/m, χ = 0.1/0.065).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod support;
 
-fn knee_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .expect("run knee_sim")
-}
+use std::path::PathBuf;
+use std::process::Output;
+use support::knee_sim;
 
 fn tmp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(

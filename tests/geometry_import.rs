@@ -2,8 +2,11 @@
 //! zero-area facets, inconsistent and inverted winding), facets that cannot touch,
 //! smoothing, and the real GC6 implant. Broken input is an `Error::Geometry`.
 
+mod support;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use support::gc6_dir;
 
 use knee_sim::geometry::{self, stl, Implant, StlFrame, StlUnits};
 use knee_sim::{Error, Params};
@@ -14,21 +17,6 @@ fn tmpdir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn gc6_dir() -> Option<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for base in [root.join("../shared"), root.join("../../shared")] {
-        let d = base.join("reference/gc6_dm");
-        if d.join("Femoral_Component_contact.stl").exists() {
-            return Some(d);
-        }
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but ../shared/reference/gc6_dm is missing");
-    }
-    eprintln!("note: ../shared/reference/gc6_dm not found; skipping the GC6 checks");
-    None
 }
 
 fn write_ascii(path: &Path, facets: &[stl::Facet], scale: f64) {

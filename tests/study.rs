@@ -3,8 +3,11 @@
 //! outputs are closed-form functions of the case's parameters, so every number in the
 //! report can be checked by hand.
 
-use std::path::{Path, PathBuf};
+mod support;
+
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use support::scratch;
 
 use knee_sim::study::{
     self, AccelerationSample, CaseOutput, CaseRequest, CaseRunner, CondyleProbe, ContactProbe,
@@ -13,16 +16,6 @@ use knee_sim::study::{
 use knee_sim::wear::{cycle_damage, Compartment, NodeAccumulator, WearNode};
 use knee_sim::{Error, Params};
 use nalgebra::Vector3;
-
-fn scratch(name: &str) -> PathBuf {
-    let base = option_env!("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
-    let d = base.join(format!("study_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 // ---------------------------------------------------------------------------------------
 // The test double
@@ -317,7 +310,7 @@ fn quiet(jobs: usize) -> RunOptions {
 
 #[test]
 fn study_file_errors_name_the_key() {
-    let d = scratch("errors");
+    let d = scratch("study", "errors");
     let cases = "cases:\n  - name: a\n";
     let e = err_text(load(&d, "a.yaml", "titel: x\ncases:\n  - name: a\n"));
     assert!(e.contains("unknown field `titel`"), "{e}");
@@ -429,7 +422,7 @@ fn study_file_errors_name_the_key() {
 
 #[test]
 fn sweeps_expand_to_the_cartesian_product_on_top_of_base_and_overrides() {
-    let d = scratch("sweep");
+    let d = scratch("study", "sweep");
     std::fs::write(
         d.join("base.yaml"),
         "knee_sim:\n  ros__parameters:\n    friction:\n      model: A1\n      v0: 0.002\n",
@@ -590,7 +583,7 @@ figures:
 
 #[test]
 fn report_tables_match_the_double_and_failing_cases_do_not_stop_the_others() {
-    let d = scratch("report");
+    let d = scratch("study", "report");
     let s = load(&d, "study.yaml", FULL).unwrap();
     assert_eq!(s.cases.len(), 6);
     let double = AnalyticDouble::new();
@@ -785,7 +778,7 @@ fn report_tables_match_the_double_and_failing_cases_do_not_stop_the_others() {
 
 #[test]
 fn steady_state_cycles_and_progress() {
-    let d = scratch("steady");
+    let d = scratch("study", "steady");
     // the double's change after cycle k is 1e-4/10^k m: below 2e-6 m from k = 2 on
     let s = load(
         &d,
@@ -872,7 +865,7 @@ fn cases_run_in_parallel_and_keep_the_study_order() {
             out
         }
     }
-    let d = scratch("parallel");
+    let d = scratch("study", "parallel");
     let s = load(
         &d,
         "p.yaml",

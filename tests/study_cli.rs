@@ -3,25 +3,10 @@
 //! themselves need the simulation; the machinery is tested through the library in
 //! tests/study.rs with an analytic test double.)
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod support;
 
-fn knee_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .expect("run knee_sim")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let base = option_env!("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
-    let d = base.join(format!("study_cli_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
+use support::{knee_sim, scratch};
 
 fn usage_error(o: &Output, needles: &[&str]) {
     let err = String::from_utf8_lossy(&o.stderr);
@@ -38,7 +23,7 @@ fn shipped(name: &str) -> String {
 
 #[test]
 fn file_and_argument_errors_exit_2_with_one_line() {
-    let d = scratch("errors");
+    let d = scratch("study_cli", "errors");
     let out = d.join("out");
     let out = out.to_str().unwrap();
     usage_error(

@@ -3,29 +3,15 @@
 //! (CS = 1/2). The expected numbers are the paper's formulas (eq. 36–42, SPEC §6)
 //! evaluated here, independently of the library's wear code.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod support;
+
+use std::path::Path;
+use std::process::Output;
+use support::{knee_sim, scratch};
 
 use knee_sim::record::{read_wear_cycles, record_wear_cycle, RecordOptions, Recorder};
 use knee_sim::wear::{Compartment, NodeAccumulator, WearNode};
 use nalgebra::Vector3;
-
-fn knee_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .expect("run knee_sim")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let base = option_env!("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
-    let d = base.join(format!("wear_cli_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 const AREA: f64 = 1.6e-7; // (0.4 mm)²
 const THICK: f64 = 0.008;
@@ -112,7 +98,7 @@ fn creep(contact_s: f64, mean_mpa: f64, n: f64) -> f64 {
 
 #[test]
 fn wear_json_csv_and_maps_match_hand_calculations() {
-    let dir = scratch("hand");
+    let dir = scratch("wear_cli", "hand");
     let run = dir.join("run.mcap");
     write_run(&run, &[0.5, 1.0]); // cycle 0 at half the sliding, cycle 1 the steady one
     let out = dir.join("out");
@@ -226,7 +212,7 @@ fn wear_json_csv_and_maps_match_hand_calculations() {
 
 #[test]
 fn cycle_method_and_service_cycles_options() {
-    let dir = scratch("opts");
+    let dir = scratch("wear_cli", "opts");
     let run = dir.join("run.mcap");
     write_run(&run, &[0.5, 1.0]);
     let out = dir.join("o");
@@ -269,7 +255,7 @@ fn cycle_method_and_service_cycles_options() {
 
 #[test]
 fn truncated_recording_keeps_its_complete_cycles() {
-    let dir = scratch("trunc");
+    let dir = scratch("wear_cli", "trunc");
     let run = dir.join("run.mcap");
     write_run(&run, &[1.0, 1.0, 1.0]);
     let bytes = std::fs::read(&run).unwrap();
@@ -305,7 +291,7 @@ fn assert_usage_error(o: &Output, needle: &str) {
 
 #[test]
 fn bad_inputs_exit_2_with_one_line() {
-    let dir = scratch("bad");
+    let dir = scratch("wear_cli", "bad");
     let text = dir.join("notes.mcap");
     std::fs::write(&text, "these are not MCAP bytes\n").unwrap();
     assert_usage_error(
