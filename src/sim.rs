@@ -477,12 +477,8 @@ impl ContactStage for EfContact {
                 max_pressure: c.max_pressure,
                 centre_of_pressure: c.centre_of_pressure.coords,
                 nodes: c.node_count,
-                max_depth: 0.0,
+                max_depth: c.max_depth,
             };
-        }
-        for n in self.scratch.contacts() {
-            let o = &mut out[n.condyle.index()];
-            o.max_depth = o.max_depth.max(-n.depth);
         }
         Ok(())
     }

@@ -326,6 +326,8 @@ pub struct CondyleSummary {
     pub load: f64,
     /// Nodes with σ > 0.
     pub node_count: usize,
+    /// Deepest penetration −D over the nodes with σ > 0 [m] (0 without contact).
+    pub max_depth: f64,
 }
 
 /// The result of one contact evaluation.
@@ -1145,6 +1147,7 @@ impl ContactModel {
             cs.load += sigma * node.area;
             cs.max_pressure = cs.max_pressure.max(sigma);
             cs.node_count += 1;
+            cs.max_depth = cs.max_depth.max(-d);
             cop[c] += node.position.coords * (sigma * node.area);
             s.contacts.push(NodeContact {
                 index: i,
