@@ -1,12 +1,15 @@
 //! The node's input side: validated flexion and load samples by stamp, and the
 //! interpolant the physics reads them through.
 //!
-//! * Flexion is interpolated C² by a natural cubic spline through the recent samples
-//!   (second derivatives `M_i` from the tridiagonal system
-//!   `h_{i−1}M_{i−1} + 2(h_{i−1}+h_i)M_i + h_iM_{i+1} = 6(Δ_i − Δ_{i−1})`,
-//!   `Δ_i = (φ_{i+1} − φ_i)/h_i`, `M_0 = M_{n−1} = 0`), giving φ, φ̇ and φ̈. With two
-//!   samples it is linear, with one constant. The spline is rebuilt as samples arrive,
-//!   so φ is C² over each interval the physics advances across.
+//! * Flexion is interpolated C² by a piecewise quintic Hermite curve ([`FlexionCurve`]):
+//!   it passes through every sample and matches, at each, φ̇ and φ̈ estimated when the
+//!   sample arrived from it and the three samples before (the cubic through them,
+//!   differentiated: "smoothed finite differences" in SPEC §2's words). Knot derivatives
+//!   never change afterwards, so a new sample extends the curve without touching the
+//!   interval before it — what a node that integrates up to its newest sample needs. A
+//!   natural spline through the samples did rewrite its last interval with each sample
+//!   (its end condition φ̈ = 0 moved with the end), and the jumps in φ̈ it left at every
+//!   sample made the integrator take ~1.5× the steps it needs for the same motion.
 //! * Loads are interpolated linearly, component by component.
 //! * Outside the samples nothing is extrapolated: before the first sample the first is
 //!   used, after the last the last is held (φ̇ = φ̈ = 0). The node only asks beyond the
@@ -32,13 +35,14 @@ pub const FLEXION_RANGE: (f64, f64) = (-0.5, 2.5);
 pub const HISTORY: f64 = 2.0;
 /// Samples kept per input at most.
 pub const MAX_SAMPLES: usize = 4096;
-/// Samples before the start of an increment that the spline window includes.
+/// Samples before the start of an increment that a window includes (the curve needs
+/// one; the rest keeps the estimate of the next knot's derivatives in the buffer).
 const WINDOW_BEFORE: usize = 6;
 /// A sample closer than this to the previous one is skipped (counted as thinned) [s]:
-/// a spline through nearly coincident knots has meaningless derivatives. A sample with
+/// derivatives estimated over nearly coincident samples are meaningless. A sample with
 /// the same stamp replaces the previous one.
 pub const MIN_SPACING: f64 = 1e-3;
-/// Samples in a spline window at most.
+/// Samples in a window at most.
 const WINDOW_MAX: usize = 64;
 
 /// Why an input sample was dropped.
@@ -123,7 +127,7 @@ pub struct LoadSample {
 /// The recent validated inputs, by simulation-time stamp [s].
 #[derive(Debug, Clone, Default)]
 pub struct InputBuffer {
-    flexion: VecDeque<(f64, f64)>,
+    flexion: VecDeque<FlexionKnot>,
     load: VecDeque<LoadSample>,
     counters: InputCounters,
 }
@@ -147,20 +151,28 @@ impl InputBuffer {
         if !(FLEXION_RANGE.0..=FLEXION_RANGE.1).contains(&angle) {
             return Err(self.count(Rejection::FlexionOutOfRange));
         }
-        match self.flexion.back() {
-            Some(&(last, _)) if t < last => return Err(self.count(Rejection::Stale)),
-            Some(&(last, _)) if t == last => {
+        match self.flexion.back().map(|k| k.t) {
+            Some(last) if t < last => return Err(self.count(Rejection::Stale)),
+            Some(last) if t == last => {
                 self.flexion.pop_back();
             }
-            Some(&(last, _)) if t - last < MIN_SPACING => {
+            Some(last) if t - last < MIN_SPACING => {
                 self.counters.thinned += 1;
                 return Ok(());
             }
             _ => {}
         }
-        self.flexion.push_back((t, angle));
+        let knot = FlexionKnot::new(self.flexion.iter(), t, angle);
+        if let [first] = self.flexion.make_contiguous() {
+            // the first sample had no rate to estimate; nothing was integrated from it
+            // before this one came (the physics integrates up to the newest sample), so
+            // it takes the line's rate: the first interval is that line, not a jump
+            first.rate = knot.rate;
+            first.acceleration = 0.0;
+        }
+        self.flexion.push_back(knot);
         self.counters.flexion_accepted += 1;
-        prune(&mut self.flexion, |s| s.0);
+        prune(&mut self.flexion, |k| k.t);
         Ok(())
     }
 
@@ -199,7 +211,7 @@ impl InputBuffer {
 
     /// Stamp of the newest flexion sample [s].
     pub fn newest_flexion(&self) -> Option<f64> {
-        self.flexion.back().map(|s| s.0)
+        self.flexion.back().map(|k| k.t)
     }
 
     /// Stamp of the newest load sample [s].
@@ -215,7 +227,7 @@ impl InputBuffer {
 
     /// The first instant both inputs are known: the later of the two oldest stamps.
     pub fn first_known(&self) -> Option<f64> {
-        Some(self.flexion.front()?.0.max(self.load.front()?.t))
+        Some(self.flexion.front()?.t.max(self.load.front()?.t))
     }
 
     /// Accepted and dropped counts.
@@ -231,9 +243,9 @@ impl InputBuffer {
 
     /// An interpolant over the samples relevant from time `from` [s] on.
     pub fn window(&self, from: f64) -> InputWindow {
-        let fi = start_index(self.flexion.iter().map(|s| s.0), from);
+        let fi = start_index(self.flexion.iter().map(|k| k.t), from);
         let li = start_index(self.load.iter().map(|s| s.t), from);
-        let flex: Vec<(f64, f64)> = self
+        let flex: Vec<FlexionKnot> = self
             .flexion
             .iter()
             .skip(fi)
@@ -242,7 +254,7 @@ impl InputBuffer {
             .collect();
         let load: Vec<LoadSample> = self.load.iter().skip(li).copied().collect();
         InputWindow {
-            flexion: FlexionSpline::new(&flex),
+            flexion: FlexionCurve::new(flex),
             load,
         }
     }
@@ -263,100 +275,155 @@ fn prune<T>(q: &mut VecDeque<T>, stamp: impl Fn(&T) -> f64) {
     }
 }
 
-/// A natural cubic spline through `(t_i, φ_i)`, evaluated with its first two
-/// derivatives. Fewer than three points: linear (two) or constant (one).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct FlexionSpline {
-    t: Vec<f64>,
-    y: Vec<f64>,
-    /// Second derivatives at the knots.
-    m: Vec<f64>,
+/// One flexion knot: a sample with the derivatives estimated when it arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FlexionKnot {
+    /// Stamp [s].
+    pub t: f64,
+    /// φ [rad] (the sample).
+    pub angle: f64,
+    /// φ̇ [rad/s], estimated from this and the (up to) three previous samples.
+    pub rate: f64,
+    /// φ̈ [rad/s²], estimated likewise.
+    pub acceleration: f64,
 }
 
-impl FlexionSpline {
-    /// Build from points with strictly increasing `t`.
-    pub fn new(points: &[(f64, f64)]) -> FlexionSpline {
-        let t: Vec<f64> = points.iter().map(|p| p.0).collect();
-        let y: Vec<f64> = points.iter().map(|p| p.1).collect();
-        let n = t.len();
-        let mut m = vec![0.0; n];
-        if n >= 3 {
-            // Thomas algorithm on the interior unknowns M_1 … M_{n−2}.
-            let k = n - 2;
-            let h: Vec<f64> = (0..n - 1).map(|i| t[i + 1] - t[i]).collect();
-            let mut diag = vec![0.0; k];
-            let mut upper = vec![0.0; k];
-            let mut rhs = vec![0.0; k];
-            for j in 0..k {
-                let i = j + 1;
-                diag[j] = 2.0 * (h[i - 1] + h[i]);
-                upper[j] = h[i];
-                rhs[j] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]);
-            }
-            for j in 1..k {
-                let lower = h[j]; // coefficient of M_j in row j+1 (h_{i−1} with i = j+1)
-                let w = lower / diag[j - 1];
-                diag[j] -= w * upper[j - 1];
-                rhs[j] -= w * rhs[j - 1];
-            }
-            let mut x = vec![0.0; k];
-            x[k - 1] = rhs[k - 1] / diag[k - 1];
-            for j in (0..k - 1).rev() {
-                x[j] = (rhs[j] - upper[j] * x[j + 1]) / diag[j];
-            }
-            m[1..n - 1].copy_from_slice(&x);
+impl FlexionKnot {
+    /// The knot for sample `(t, angle)` after the knots `before` (oldest first; only the
+    /// last three are used): φ̇ and φ̈ at `t` of the polynomial through the last up to
+    /// four samples (cubic through four, quadratic through three, a line through two,
+    /// constant for the first sample) — exact for cubics, error O(h³) in φ̇ and O(h²) in
+    /// φ̈ for smooth motion sampled every h.
+    pub fn new<'a>(
+        before: impl DoubleEndedIterator<Item = &'a FlexionKnot>,
+        t: f64,
+        angle: f64,
+    ) -> FlexionKnot {
+        let mut pts = [(0.0, 0.0); 4];
+        let mut n = 0;
+        for k in before.rev().take(3) {
+            pts[n] = (k.t, k.angle);
+            n += 1;
         }
-        FlexionSpline { t, y, m }
+        pts[..n].reverse();
+        pts[n] = (t, angle);
+        let (rate, acceleration) = newton_derivatives(&pts[..=n]);
+        FlexionKnot {
+            t,
+            angle,
+            rate,
+            acceleration,
+        }
+    }
+}
+
+/// P′ and P″ at the last abscissa of the polynomial interpolating `pts` (1 to 4
+/// points, increasing abscissae), from Newton's divided differences.
+fn newton_derivatives(pts: &[(f64, f64)]) -> (f64, f64) {
+    let n = pts.len();
+    let mut dd: [f64; 4] = [0.0; 4];
+    for (i, p) in pts.iter().enumerate() {
+        dd[i] = p.1;
+    }
+    // dd[j] becomes f[t_0 … t_j]
+    for j in 1..n {
+        for i in (j..n).rev() {
+            dd[i] = (dd[i] - dd[i - 1]) / (pts[i].0 - pts[i - j].0);
+        }
+    }
+    let t = pts[n - 1].0;
+    // P = Σ dd[j]·w_j, w_0 = 1, w_j = w_{j−1}·(t − t_{j−1}); derivatives by the
+    // product rule, evaluated at t
+    let (mut w, mut w1, mut w2) = (1.0, 0.0, 0.0);
+    let (mut d1, mut d2) = (0.0, 0.0);
+    for j in 1..n {
+        let x = t - pts[j - 1].0;
+        w2 = w2 * x + 2.0 * w1;
+        w1 = w1 * x + w;
+        w *= x;
+        d1 += dd[j] * w1;
+        d2 += dd[j] * w2;
+    }
+    (d1, d2)
+}
+
+/// The flexion interpolant: a piecewise quintic through the knots that matches each
+/// knot's φ, φ̇ and φ̈ (quintic Hermite), hence C² everywhere. The derivatives at a knot
+/// are fixed when its sample arrives ([`FlexionKnot::new`], from earlier samples only),
+/// so a new sample never changes the curve before the previous one: the physics, which
+/// integrates up to the newest sample, never sees the past it integrated rewritten
+/// (a spline through the samples would change its last interval with every sample and
+/// make φ̈ jump there).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FlexionCurve {
+    knots: Vec<FlexionKnot>,
+}
+
+impl FlexionCurve {
+    /// Build from knots with strictly increasing `t`.
+    pub fn new(knots: Vec<FlexionKnot>) -> FlexionCurve {
+        FlexionCurve { knots }
     }
 
     /// Number of knots.
     pub fn len(&self) -> usize {
-        self.t.len()
+        self.knots.len()
     }
 
     /// True without knots.
     pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
+        self.knots.is_empty()
     }
 
-    /// φ, φ̇, φ̈ at `t`; held constant outside the knots.
+    /// φ, φ̇, φ̈ at `t`: at a knot its own values; held constant outside the knots
+    /// (φ̇ = φ̈ = 0), but not at the last knot itself, which the physics reaches exactly.
+    ///
+    /// On `[t₀, t₁]`, `s = (t − t₀)/h`, `h = t₁ − t₀`: `φ = Σ c_j s^j` (j = 0…5) with
+    /// `c₀ = φ₀`, `c₁ = h·φ̇₀`, `c₂ = h²·φ̈₀/2` and, from the residuals
+    /// `Y = φ₁ − c₀ − c₁ − c₂`, `V = h·φ̇₁ − c₁ − 2c₂`, `A = h²·φ̈₁ − 2c₂`:
+    /// `c₃ = 10Y − 4V + A/2`, `c₄ = −15Y + 7V − A`, `c₅ = 6Y − 3V + A/2`.
     pub fn eval(&self, t: f64) -> FlexionState {
-        let n = self.t.len();
-        if n == 0 {
-            return FlexionState::default();
-        }
+        let k = &self.knots;
+        let n = k.len();
         let hold = |y: f64| FlexionState {
             angle: y,
             rate: 0.0,
             acceleration: 0.0,
         };
-        if t <= self.t[0] {
-            return hold(self.y[0]);
+        if n == 0 {
+            return FlexionState::default();
         }
-        if t >= self.t[n - 1] {
-            return hold(self.y[n - 1]);
+        if t <= k[0].t {
+            return hold(k[0].angle);
         }
-        let i = self.t.partition_point(|&k| k <= t) - 1;
-        let (t0, t1) = (self.t[i], self.t[i + 1]);
-        let (y0, y1) = (self.y[i], self.y[i + 1]);
-        let h = t1 - t0;
-        if n == 2 {
-            let rate = (y1 - y0) / h;
+        if t >= k[n - 1].t {
+            let last = &k[n - 1];
+            if t > last.t {
+                return hold(last.angle);
+            }
             return FlexionState {
-                angle: y0 + rate * (t - t0),
-                rate,
-                acceleration: 0.0,
+                angle: last.angle,
+                rate: last.rate,
+                acceleration: last.acceleration,
             };
         }
-        let (m0, m1) = (self.m[i], self.m[i + 1]);
-        let a = t1 - t;
-        let b = t - t0;
-        let c0 = y0 / h - m0 * h / 6.0;
-        let c1 = y1 / h - m1 * h / 6.0;
+        let i = k.partition_point(|x| x.t <= t) - 1;
+        let (a, b) = (&k[i], &k[i + 1]);
+        let h = b.t - a.t;
+        let c0 = a.angle;
+        let c1 = h * a.rate;
+        let c2 = 0.5 * h * h * a.acceleration;
+        let y = b.angle - c0 - c1 - c2;
+        let v = h * b.rate - c1 - 2.0 * c2;
+        let acc = h * h * b.acceleration - 2.0 * c2;
+        let c3 = 10.0 * y - 4.0 * v + 0.5 * acc;
+        let c4 = -15.0 * y + 7.0 * v - acc;
+        let c5 = 6.0 * y - 3.0 * v + 0.5 * acc;
+        let s = (t - a.t) / h;
         FlexionState {
-            angle: m0 * a * a * a / (6.0 * h) + m1 * b * b * b / (6.0 * h) + c0 * a + c1 * b,
-            rate: -m0 * a * a / (2.0 * h) + m1 * b * b / (2.0 * h) - c0 + c1,
-            acceleration: m0 * a / h + m1 * b / h,
+            angle: c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5)))),
+            rate: (c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))) / h,
+            acceleration: (2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5))) / (h * h),
         }
     }
 }
@@ -364,7 +431,7 @@ impl FlexionSpline {
 /// The interpolant handed to [`super::physics::NodePhysics::advance_to`].
 #[derive(Debug, Clone, Default)]
 pub struct InputWindow {
-    flexion: FlexionSpline,
+    flexion: FlexionCurve,
     load: Vec<LoadSample>,
 }
 
@@ -401,14 +468,29 @@ impl InputSource for InputWindow {
 mod tests {
     use super::*;
 
+    /// The curve the node would integrate through these flexion samples.
+    /// (a window holds at most `WINDOW_MAX` samples: from `from` on).
+    fn curve_from(pts: &[(f64, f64)], from: f64) -> FlexionCurve {
+        let mut b = InputBuffer::new();
+        for &(t, y) in pts {
+            b.push_flexion(t, y).unwrap();
+        }
+        b.window(from).flexion
+    }
+
+    fn curve(pts: &[(f64, f64)]) -> FlexionCurve {
+        curve_from(pts, pts[0].0)
+    }
+
     #[test]
-    fn spline_interpolates_knots_and_is_c2() {
+    fn curve_interpolates_samples_and_is_c2() {
         let pts: Vec<(f64, f64)> = [0.0f64, 0.01, 0.025, 0.03, 0.05, 0.07]
             .iter()
             .map(|&t| (t, (10.0 * t).sin() + 3.0 * t * t))
             .collect();
-        let s = FlexionSpline::new(&pts);
-        let eps = 1e-9;
+        let s = curve(&pts);
+        assert_eq!(s.len(), pts.len());
+        let eps = 1e-11;
         for (i, &(t, y)) in pts.iter().enumerate() {
             assert!((s.eval(t + if i == 0 { 1e-12 } else { 0.0 }).angle - y).abs() < 1e-9);
             if i > 0 && i + 1 < pts.len() {
@@ -424,15 +506,61 @@ mod tests {
                 );
             }
         }
-        // Natural end conditions.
-        assert!(s.eval(1e-12).acceleration.abs() < 1e-6);
-        assert!(s.eval(0.07 - 1e-12).acceleration.abs() < 1e-6);
     }
 
     #[test]
-    fn spline_derivatives_match_finite_differences_and_closed_form() {
-        // φ = 0.5 + 0.6 sin(2π t), sampled at 100 Hz: interior derivatives against the
-        // closed form, and φ̇ against a central difference of the spline itself.
+    fn a_new_sample_never_changes_the_curve_before_it() {
+        // the physics integrates up to the newest sample: what it integrated must stay
+        let w = 2.0 * std::f64::consts::PI;
+        let mut b = InputBuffer::new();
+        for i in 0..20 {
+            let t = i as f64 * 0.01;
+            b.push_flexion(t, 0.5 + 0.6 * (w * t).sin()).unwrap();
+        }
+        let before = b.window(0.1);
+        b.push_flexion(0.2, 1.4).unwrap(); // far off the motion
+        let after = b.window(0.1);
+        for k in 0..=180 {
+            let t = 0.1 + k as f64 * 0.0005;
+            assert_eq!(before.flexion(t), after.flexion(t), "at t = {t}");
+        }
+        // the new interval starts with the value, rate and acceleration of the old end
+        let (e, s) = (before.flexion(0.19), after.flexion(0.19 + 1e-12));
+        assert!((e.angle - s.angle).abs() < 1e-9);
+        assert!((after.flexion(0.19 - 1e-9).rate - after.flexion(0.19 + 1e-9).rate).abs() < 1e-6);
+    }
+
+    #[test]
+    fn cubic_motion_is_reproduced_exactly() {
+        // derivative estimates from the cubic through four samples are exact for a
+        // cubic, and a quintic Hermite with exact data reproduces it: from the fourth
+        // sample on, φ, φ̇, φ̈ equal the closed form (uneven stamps)
+        let f = |t: f64| 0.3 + 1.2 * t - 4.0 * t * t + 9.0 * t * t * t;
+        let stamps = [0.0, 0.011, 0.019, 0.032, 0.04, 0.052, 0.061, 0.07];
+        let pts: Vec<(f64, f64)> = stamps.iter().map(|&t| (t, f(t))).collect();
+        let s = curve(&pts);
+        for k in 0..=100 {
+            let t = 0.032 + k as f64 * (0.07 - 0.032) / 100.0;
+            let e = s.eval(t.min(0.07 - 1e-12));
+            let t = t.min(0.07 - 1e-12);
+            assert!((e.angle - f(t)).abs() < 1e-12, "φ at {t}");
+            assert!(
+                (e.rate - (1.2 - 8.0 * t + 27.0 * t * t)).abs() < 1e-9,
+                "φ̇ at {t}"
+            );
+            assert!(
+                (e.acceleration - (-8.0 + 54.0 * t)).abs() < 1e-6,
+                "φ̈ at {t}"
+            );
+        }
+    }
+
+    #[test]
+    fn curve_derivatives_match_the_closed_form() {
+        // φ = 0.5 + 0.6 sin(2π t), sampled at 100 Hz: derivatives against the closed
+        // form within twice the estimate's truncation error at the knots (φ̈:
+        // (11/12)·h²·max|φ⁗| ≈ 0.086 rad/s²), and φ̇, φ̈ against central differences of
+        // the curve
         let w = 2.0 * std::f64::consts::PI;
         let pts: Vec<(f64, f64)> = (0..=100)
             .map(|i| {
@@ -440,7 +568,7 @@ mod tests {
                 (t, 0.5 + 0.6 * (w * t).sin())
             })
             .collect();
-        let s = FlexionSpline::new(&pts);
+        let s = curve_from(&pts, 0.3);
         for k in 0..50 {
             let t = 0.3 + k as f64 * 0.00831;
             let e = s.eval(t);
@@ -450,7 +578,7 @@ mod tests {
                 "rate at {t}"
             );
             assert!(
-                (e.acceleration + 0.6 * w * w * (w * t).sin()).abs() < 0.1,
+                (e.acceleration + 0.6 * w * w * (w * t).sin()).abs() < 0.17,
                 "acceleration at {t}: {} vs {}",
                 e.acceleration,
                 -0.6 * w * w * (w * t).sin()
@@ -468,7 +596,7 @@ mod tests {
         let pts: Vec<(f64, f64)> = (0..6)
             .map(|i| (i as f64 * 0.1, 0.2 + 0.4 * i as f64 * 0.1))
             .collect();
-        let s = FlexionSpline::new(&pts);
+        let s = curve(&pts);
         let e = s.eval(0.23);
         assert!((e.angle - (0.2 + 0.4 * 0.23)).abs() < 1e-12);
         assert!((e.rate - 0.4).abs() < 1e-12);
