@@ -23,7 +23,22 @@
 //!
 //!     launch_scripts/netns.sh cargo bench --bench node_latency [-- mock|sim]
 //!
-//! Pin to one core with `taskset -c 0` after netns.sh for the one-core figure.
+//! `NODE_BENCH_SECONDS` sets the length of each run (default 8 s), `NODE_BENCH_MESH`
+//! the contact mesh size of `sim` in metres (default 0.0004).
+//!
+//! **One core.** The node runs on CPU 0 alone: the thread that starts it is pinned there
+//! first (the node's threads inherit it), then the peer — feeder, subscriber, stall
+//! probe and their DDS threads — moves to CPU 1, as a separate rclpy tool would run
+//! beside the node. (`taskset -c 0` on the whole bench would make the node share its
+//! core with the peer's own polling, which a real deployment does not.)
+//!
+//! **Machine stalls.** A probe thread sleeps 1 ms in a loop and records every wake-up
+//! more than 2 ms late as a stall interval. The VM this runs on stalls now and then for
+//! tens of milliseconds (the whole machine: the same shows in a idle Python loop); every
+//! input sent during one arrives late whatever the node does. The p99 is printed over
+//! all samples and, separately, over the samples whose send→receive interval overlapped
+//! no stall (with the count left out), so the node's own latency and the machine's
+//! stalls can be told apart.
 
 #[path = "../tests/common/mock_physics.rs"]
 mod mock_physics;
@@ -70,7 +85,14 @@ fn main() {
 }
 
 fn run(kind: &str, domain: u16, secs: f64) {
-    let params = knee_sim::Params::default();
+    let mut params = knee_sim::Params::default();
+    if let Some(h) = std::env::var("NODE_BENCH_MESH")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        params.contact.mesh_size = h;
+    }
+    let mesh_mm = params.contact.mesh_size * 1e3;
     let gait = Gait::builtin(&params.gait).expect("built-in gait");
     let physics: Box<dyn NodePhysics> = match kind {
         "mock" => Box::new(mock_physics::MockPhysics::new()),
@@ -80,7 +102,10 @@ fn run(kind: &str, domain: u16, secs: f64) {
     cfg.domain_id = domain;
     cfg.stdout_logs = false;
     let stop = cfg.stop.clone();
+    // the node on CPU 0 (its threads inherit the affinity), the peer on CPU 1
+    let pinned = pin_to_cpu(0);
     let node = std::thread::spawn(move || knee_sim::node::run(cfg, physics));
+    let peer_cpu = pinned && pin_to_cpu(1);
 
     let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
     let mut peer = ctx
@@ -132,18 +157,22 @@ fn run(kind: &str, domain: u16, secs: f64) {
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
         }
     });
-    // Stall probe: how often a thread that sleeps 1 ms wakes more than 5 ms late (the
-    // machine's own scheduling stalls, which no node can hide).
-    let (r3, stalls) = (running.clone(), Arc::new(Mutex::new(Vec::<f64>::new())));
+    // Stall probe: the intervals in which a thread that sleeps 1 ms woke more than 2 ms
+    // late (the machine's own scheduling stalls, which no node can hide).
+    let (r3, stalls) = (
+        running.clone(),
+        Arc::new(Mutex::new(Vec::<(Instant, Instant)>::new())),
+    );
     let s3 = stalls.clone();
     let probe = std::thread::spawn(move || {
         let mut prev = Instant::now();
         while r3.load(Ordering::SeqCst) {
             std::thread::sleep(Duration::from_millis(1));
             let now = Instant::now();
-            let ms = (now - prev).as_secs_f64() * 1e3;
-            if ms > 5.0 {
-                s3.lock().unwrap().push(ms);
+            if now - prev > Duration::from_millis(3) {
+                s3.lock()
+                    .unwrap()
+                    .push((prev + Duration::from_millis(1), now));
             }
             prev = now;
         }
@@ -163,18 +192,35 @@ fn run(kind: &str, domain: u16, secs: f64) {
     let summary = node.join().unwrap().expect("node");
 
     let sent = sent.lock().unwrap().clone();
+    let stalls = stalls.lock().unwrap().clone();
+    let stalled = |from: Instant, to: Instant| stalls.iter().any(|&(a, b)| a < to && b > from);
     let (mut computed, mut at_stamp) = (Vec::new(), Vec::new());
+    let (mut computed_clean, mut at_stamp_clean) = (Vec::new(), Vec::new());
     // skip the first second (discovery, start-up)
     for w in sent.windows(2).skip(100) {
         let ((prev, _), (stamp, at)) = (w[0], w[1]);
         let ms = |arr: &Instant| arr.saturating_duration_since(at).as_secs_f64() * 1e3;
         if let Some((_, arr)) = arrivals.iter().find(|(s, _)| *s > prev) {
             computed.push(ms(arr));
+            if !stalled(at, *arr) {
+                computed_clean.push(ms(arr));
+            }
         }
         if let Some((_, arr)) = arrivals.iter().find(|(s, _)| *s >= stamp) {
             at_stamp.push(ms(arr));
+            if !stalled(at, *arr) {
+                at_stamp_clean.push(ms(arr));
+            }
         }
     }
+    // real-time factor over the measured window: pose stamps advanced per wall second
+    let after = arrivals
+        .iter()
+        .position(|(_, a)| *a >= sent.get(100).map(|s| s.1).unwrap_or(*a));
+    let window_rtf = match (after.and_then(|i| arrivals.get(i)), arrivals.last()) {
+        (Some(a), Some(b)) if b.1 > a.1 => (b.0 - a.0) as f64 * 1e-9 / (b.1 - a.1).as_secs_f64(),
+        _ => f64::NAN,
+    };
     let pct = |v: &mut Vec<f64>, p: f64| {
         v.sort_by(f64::total_cmp);
         v.get(((v.len().max(1) as f64 - 1.0) * p).round() as usize)
@@ -183,33 +229,51 @@ fn run(kind: &str, domain: u16, secs: f64) {
     };
     let what = match kind {
         "mock" => "test-double physics",
-        _ => "real physics, h = 0.4 mm, B2, ligaments",
+        _ => "real physics, B2, ligaments",
     };
-    println!("[{kind}] {what}");
+    let what = if kind == "sim" {
+        format!("{what}, h = {mesh_mm} mm")
+    } else {
+        what.to_string()
+    };
     println!(
-        "  input -> first pose computed with it:  p50 {:.2} ms, p99 {:.2} ms ({} samples)",
-        pct(&mut computed, 0.5),
-        pct(&mut computed, 0.99),
-        computed.len()
+        "[{kind}] {what}; node on CPU 0{}",
+        if peer_cpu {
+            ", peer on CPU 1"
+        } else {
+            " (pinning failed: node and peer share the CPUs)"
+        }
     );
+    for (name, all, clean) in [
+        ("computed with it:  ", &mut computed, &mut computed_clean),
+        ("at/after its stamp:", &mut at_stamp, &mut at_stamp_clean),
+    ] {
+        println!(
+            "  input -> first pose {name} p50 {:.2} ms, p99 {:.2} ms ({} samples); outside machine stalls p50 {:.2} ms, p99 {:.2} ms ({} samples)",
+            pct(all, 0.5),
+            pct(all, 0.99),
+            all.len(),
+            pct(clean, 0.5),
+            pct(clean, 0.99),
+            clean.len()
+        );
+    }
     println!(
-        "  input -> first pose at/after its stamp: p50 {:.2} ms, p99 {:.2} ms ({} samples)",
-        pct(&mut at_stamp, 0.5),
-        pct(&mut at_stamp, 0.99),
-        at_stamp.len()
-    );
-    println!(
-        "  sustained real-time factor {:.4} ({:.2} s simulated in {:.2} s); physics compute capacity {:.2}x real time",
+        "  real-time factor {:.4} over the measured window, {:.4} over the run ({:.2} s simulated in {:.2} s); physics compute capacity {:.2}x real time",
+        window_rtf,
         summary.sim_time / summary.wall_time,
         summary.sim_time,
         summary.wall_time,
         summary.sim_time / summary.compute_time.max(1e-12)
     );
-    let stalls = stalls.lock().unwrap().clone();
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let lost: Duration = stalls.iter().map(|(a, b)| *b - *a).sum();
     println!(
-        "  machine stalls: a 1 ms sleep woke > 5 ms late {} times (worst {:.1} ms)",
+        "  machine stalls: a 1 ms sleep woke > 2 ms late {} times ({} over 5 ms; worst {:.1} ms, {:.1} ms in all)",
         stalls.len(),
-        stalls.iter().copied().fold(0.0, f64::max)
+        stalls.iter().filter(|(a, b)| *b - *a > Duration::from_millis(4)).count(),
+        stalls.iter().map(|(a, b)| ms(*b - *a)).fold(0.0, f64::max),
+        ms(lost)
     );
     println!(
         "  poses received {} ({:.1} Hz), overruns {}; integrator steps {} accepted, {} rejected ({:.0} per simulated s)",
@@ -221,4 +285,15 @@ fn run(kind: &str, domain: u16, secs: f64) {
         (summary.physics.accepted_steps + summary.physics.rejected_steps) as f64
             / summary.sim_time.max(1e-9)
     );
+}
+
+/// Pin the calling thread (and the threads it spawns from now on) to one CPU.
+fn pin_to_cpu(cpu: usize) -> bool {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it and
+    // sched_setaffinity(0, …) reads it for the calling thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    }
 }
