@@ -9,6 +9,8 @@
 //! (σ̂ = σ/10⁶ in MPa inside the empirical laws), μ_c the kinetic (Coulomb) and μ_s the
 //! static (peak) coefficient [-].
 
+use std::sync::LazyLock;
+
 /// Pa → MPa.
 pub const PA_PER_MPA: f64 = 1.0e6;
 /// m/s → mm/s.
@@ -117,10 +119,79 @@ pub fn viscous(s: f64, k_v: f64, delta_v: f64) -> f64 {
 pub fn wang(pressure: f64) -> f64 {
     let s = pressure / PA_PER_MPA;
     if s >= 0.37 {
-        // s^−0.33 as exp(−0.33·ln s): the same to a few ulp, ~2× cheaper than powf.
-        0.18 * (-0.33 * s.ln()).exp()
+        0.18 * WANG_POW.pow(s)
     } else {
         0.25
+    }
+}
+
+static WANG_POW: LazyLock<PowTable> = LazyLock::new(|| PowTable::new(-0.33));
+static SAIKKO_POW: LazyLock<PowTable> = LazyLock::new(|| PowTable::new(-0.68));
+
+/// `x^a` for one fixed exponent `a`, without libm on the hot path: the friction stage
+/// raises every contact node's pressure to a power on every evaluation, and `ln` + `exp`
+/// were ~8 % of the whole step's instructions.
+///
+/// With `x = 2^e·m`, `m ∈ [1, 2)` split as `m = c_j·(1 + y)` (`c_j` the centre of the
+/// j-th of 64 equal cells, |y| < 2⁻⁷): `x^a = 2^(a·e) · c_j^a · (1 + y)^a`, the first two
+/// factors from tables built once with `powf`, the last from its binomial series to y⁶
+/// (truncation below 6e-15 relative for |a| < 1). Zero, subnormal, infinite, NaN and
+/// very large or small `x` fall back to `powf`.
+#[derive(Debug, Clone)]
+pub struct PowTable {
+    a: f64,
+    /// 2^(a·e) for e = E_MIN … E_MIN + 127.
+    by_exponent: Vec<f64>,
+    /// (c_j^a, 1/c_j) for the 64 mantissa cells.
+    by_cell: Vec<(f64, f64)>,
+    /// Binomial coefficients C(a, k), k = 1 … 6.
+    series: [f64; 6],
+}
+
+const POW_E_MIN: i64 = -64;
+
+impl PowTable {
+    /// Tables for exponent `a` (|a| ≤ 1 keeps the series' stated accuracy).
+    pub fn new(a: f64) -> PowTable {
+        let by_exponent = (0..128)
+            .map(|k| 2f64.powf(a * (POW_E_MIN + k) as f64))
+            .collect();
+        let by_cell = (0..64)
+            .map(|j| {
+                let c = 1.0 + (j as f64 + 0.5) / 64.0;
+                (c.powf(a), 1.0 / c)
+            })
+            .collect();
+        let mut series = [0.0; 6];
+        let mut c = 1.0;
+        for (k, v) in series.iter_mut().enumerate() {
+            c *= (a - k as f64) / (k + 1) as f64;
+            *v = c;
+        }
+        PowTable {
+            a,
+            by_exponent,
+            by_cell,
+            series,
+        }
+    }
+
+    /// `x^a`.
+    #[inline]
+    pub fn pow(&self, x: f64) -> f64 {
+        let bits = x.to_bits();
+        let biased = ((bits >> 52) & 0x7ff) as i64;
+        let k = biased - 1023 - POW_E_MIN;
+        if bits >> 63 != 0 || biased == 0 || !(0..128).contains(&k) {
+            return x.powf(self.a);
+        }
+        let frac = bits & 0x000f_ffff_ffff_ffff;
+        let m = f64::from_bits(frac | 0x3ff0_0000_0000_0000);
+        let (ca, inv_c) = self.by_cell[(frac >> 46) as usize];
+        let y = m * inv_c - 1.0;
+        let [c1, c2, c3, c4, c5, c6] = self.series;
+        let p = 1.0 + y * (c1 + y * (c2 + y * (c3 + y * (c4 + y * (c5 + y * c6)))));
+        self.by_exponent[k as usize] * ca * p
     }
 }
 
@@ -137,7 +208,7 @@ pub fn wang(pressure: f64) -> f64 {
 pub fn saikko(pressure: f64) -> f64 {
     let s = pressure / PA_PER_MPA;
     if s >= 1.1 {
-        0.32 * (-0.68 * (s / 1.1).ln()).exp()
+        0.32 * SAIKKO_POW.pow(s / 1.1)
     } else {
         let d = s - 1.1;
         0.32 - 0.0579 * d * d
@@ -257,6 +328,28 @@ mod tests {
         // 1e4 × 0.04^0.5 = 1e4 × 0.2 = 2000 Pa.
         assert!(close(viscous(0.04, 1e4, 0.5), 2000.0, 1e-12));
         assert_eq!(viscous(0.0, 1e4, 0.5), 0.0);
+    }
+
+    #[test]
+    fn pow_table_matches_powf() {
+        // log-spaced over 40 decades and every mantissa cell, both exponents in use
+        for a in [-0.33, -0.68, 0.5, -1.0] {
+            let t = PowTable::new(a);
+            let mut worst: f64 = 0.0;
+            for i in 0..200_000 {
+                let x = 10f64.powf(-20.0 + 40.0 * i as f64 / 200_000.0);
+                let (f, e) = (t.pow(x), x.powf(a));
+                worst = worst.max(((f - e) / e).abs());
+            }
+            assert!(worst < 1e-14, "a = {a}: relative error {worst:e}");
+            // fallbacks agree with powf exactly
+            for x in [0.0, 1e-310, 1e300, f64::INFINITY] {
+                assert_eq!(t.pow(x).to_bits(), x.powf(a).to_bits(), "a = {a}, x = {x}");
+            }
+            assert!(t.pow(f64::NAN).is_nan());
+            let (f, e) = (t.pow(-2.0), (-2.0f64).powf(a));
+            assert!(f == e || (f.is_nan() && e.is_nan()), "a = {a}: {f} vs {e}");
+        }
     }
 
     #[test]
