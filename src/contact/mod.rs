@@ -49,7 +49,9 @@
 //! Nodes the maps cannot answer (outside the mapped angles, next to the boundary of a cut
 //! mesh, at creases of a faceted one) use the exact distance unless a coarse grid of
 //! distance lower bounds rules them out; penetrations deeper than
-//! `contact.max_penetration` (1 mm) are not resolved there.
+//! `contact.max_penetration` (1 mm) are not resolved there (nor anywhere in `exact`
+//! mode): the exact query searches the surface only that far (or the band width, if
+//! wider) from the node.
 //!
 //! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
 //! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
@@ -468,8 +470,6 @@ pub struct ContactModel {
     widths: [f64; LEVELS],
     blocks: Option<Vec<Block>>,
     kernel: simd::Kernel,
-    /// Largest penetration anyone could want resolved [m] (exact queries' max_dist).
-    max_depth: f64,
     /// `contact.max_penetration` [m].
     max_penetration: f64,
     rest: FemurState,
@@ -549,7 +549,6 @@ impl ContactModel {
         let stiffness: Vec<f64> = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
         let soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
         let blocks = c.block_cull.then(|| make_blocks(&grid));
-        let max_thickness = grid.nodes.iter().map(|n| n.thickness).fold(0.0, f64::max);
         let kernel = match c.simd {
             Simd::Auto => simd::Kernel::detect(),
             Simd::Scalar => simd::Kernel::Scalar,
@@ -566,7 +565,6 @@ impl ContactModel {
             widths: c.coherence_bands,
             blocks,
             kernel,
-            max_depth: max_thickness.max(0.005),
             max_penetration: c.max_penetration,
         })
     }
@@ -1076,9 +1074,12 @@ impl ContactModel {
         stats: &mut DetectionStats,
     ) -> Option<(f64, Vector3<f64>)> {
         stats.exact_queries += 1;
-        let (d, n) = self
-            .surface
-            .signed_distance(p, threshold.max(0.0) + self.max_depth)?;
+        // only a surface point within the threshold (p outside) or within the deepest
+        // penetration resolved here (p inside) matters, as `may_be_within` culls: a
+        // search radius of the insert's thickness made each query visit every facet
+        // within ~1 cm (10 % of the step's instructions went to nodes ~9 mm away)
+        let reach = (threshold.max(0.0) + BAND_SLACK).max(self.max_penetration);
+        let (d, n) = self.surface.signed_distance(p, reach)?;
         (d <= threshold).then_some((d, n))
     }
 
