@@ -409,8 +409,9 @@ pub fn wrap_path(
     };
     let (px, py, pz) = to2(p);
     let (qx, qy, qz) = to2(q);
-    let dp = px.hypot(py);
-    let dq = qx.hypot(qy);
+    // √(x² + y²), not libm's hypot (~4× dearer): lengths of centimetres cannot overflow
+    let dp = (px * px + py * py).sqrt();
+    let dq = (qx * qx + qy * qy).sqrt();
     if dp <= rad || dq <= rad {
         return straight_path(p, q);
     }
@@ -423,7 +424,7 @@ pub fn wrap_path(
         0.0
     };
     let (cx, cy) = (px + tmin * sx, py + tmin * sy);
-    if cx.hypot(cy) >= rad {
+    if cx * cx + cy * cy >= rad * rad {
         return straight_path(p, q);
     }
     let ap = py.atan2(px);
