@@ -35,9 +35,12 @@ pub const FLEXION_RANGE: (f64, f64) = (-0.5, 2.5);
 pub const HISTORY: f64 = 2.0;
 /// Samples kept per input at most.
 pub const MAX_SAMPLES: usize = 4096;
-/// Samples before the start of an increment that a window includes (the curve needs
-/// one; the rest keeps the estimate of the next knot's derivatives in the buffer).
-const WINDOW_BEFORE: usize = 6;
+/// Samples before the start of an increment that a window includes: the interval the
+/// increment starts in needs its left end (flexion and load alike).
+const WINDOW_BEFORE: usize = 1;
+/// Samples always kept, however old: a new flexion sample's derivatives use the three
+/// before it.
+const KEEP_AT_LEAST: usize = 4;
 /// A sample closer than this to the previous one is skipped (counted as thinned) [s]:
 /// derivatives estimated over nearly coincident samples are meaningless. A sample with
 /// the same stamp replaces the previous one.
@@ -163,7 +166,7 @@ impl InputBuffer {
             _ => {}
         }
         let knot = FlexionKnot::new(self.flexion.iter(), t, angle);
-        if let [first] = self.flexion.make_contiguous() {
+        if let (1, Some(first)) = (self.flexion.len(), self.flexion.front_mut()) {
             // the first sample had no rate to estimate; nothing was integrated from it
             // before this one came (the physics integrates up to the newest sample), so
             // it takes the line's rate: the first interval is that line, not a jump
@@ -243,8 +246,8 @@ impl InputBuffer {
 
     /// An interpolant over the samples relevant from time `from` [s] on.
     pub fn window(&self, from: f64) -> InputWindow {
-        let fi = start_index(self.flexion.iter().map(|k| k.t), from);
-        let li = start_index(self.load.iter().map(|s| s.t), from);
+        let fi = start_index(&self.flexion, |k| k.t, from);
+        let li = start_index(&self.load, |s| s.t, from);
         let flex: Vec<FlexionKnot> = self
             .flexion
             .iter()
@@ -261,16 +264,14 @@ impl InputBuffer {
 }
 
 /// Index of the first sample to include for an increment starting at `from`.
-fn start_index(stamps: impl Iterator<Item = f64>, from: f64) -> usize {
-    let stamps: Vec<f64> = stamps.collect();
-    let before = stamps.partition_point(|&t| t <= from);
-    before.saturating_sub(WINDOW_BEFORE)
+fn start_index<T>(q: &VecDeque<T>, stamp: impl Fn(&T) -> f64, from: f64) -> usize {
+    q.partition_point(|x| stamp(x) < from)
+        .saturating_sub(WINDOW_BEFORE)
 }
 
 fn prune<T>(q: &mut VecDeque<T>, stamp: impl Fn(&T) -> f64) {
     let newest = q.back().map(&stamp).unwrap_or(0.0);
-    while q.len() > MAX_SAMPLES || (q.len() > 2 * WINDOW_BEFORE && stamp(&q[0]) < newest - HISTORY)
-    {
+    while q.len() > MAX_SAMPLES || (q.len() > KEEP_AT_LEAST && stamp(&q[0]) < newest - HISTORY) {
         q.pop_front();
     }
 }
@@ -375,8 +376,8 @@ impl FlexionCurve {
         self.knots.is_empty()
     }
 
-    /// φ, φ̇, φ̈ at `t`: at a knot its own values; held constant outside the knots
-    /// (φ̇ = φ̈ = 0), but not at the last knot itself, which the physics reaches exactly.
+    /// φ, φ̇, φ̈ at `t`: at a knot its own values (also at the first and the last, where
+    /// increments start and end exactly); held constant outside the knots (φ̇ = φ̈ = 0).
     ///
     /// On `[t₀, t₁]`, `s = (t − t₀)/h`, `h = t₁ − t₀`: `φ = Σ c_j s^j` (j = 0…5) with
     /// `c₀ = φ₀`, `c₁ = h·φ̇₀`, `c₂ = h²·φ̈₀/2` and, from the residuals
@@ -393,19 +394,19 @@ impl FlexionCurve {
         if n == 0 {
             return FlexionState::default();
         }
-        if t <= k[0].t {
+        let at = |x: &FlexionKnot| FlexionState {
+            angle: x.angle,
+            rate: x.rate,
+            acceleration: x.acceleration,
+        };
+        if t < k[0].t {
             return hold(k[0].angle);
         }
-        if t >= k[n - 1].t {
-            let last = &k[n - 1];
-            if t > last.t {
-                return hold(last.angle);
-            }
-            return FlexionState {
-                angle: last.angle,
-                rate: last.rate,
-                acceleration: last.acceleration,
-            };
+        if t > k[n - 1].t {
+            return hold(k[n - 1].angle);
+        }
+        if t == k[n - 1].t {
+            return at(&k[n - 1]);
         }
         let i = k.partition_point(|x| x.t <= t) - 1;
         let (a, b) = (&k[i], &k[i + 1]);
@@ -524,6 +525,12 @@ mod tests {
             let t = 0.1 + k as f64 * 0.0005;
             assert_eq!(before.flexion(t), after.flexion(t), "at t = {t}");
         }
+        // increments start and end on sample stamps: there the knot's own rate, not a hold
+        let at_start = b.window(0.15).flexion(0.15);
+        assert!(
+            (at_start.rate - 0.6 * w * (w * 0.15).cos()).abs() < 2e-3,
+            "{at_start:?}"
+        );
         // the new interval starts with the value, rate and acceleration of the old end
         let (e, s) = (before.flexion(0.19), after.flexion(0.19 + 1e-12));
         assert!((e.angle - s.angle).abs() < 1e-9);
