@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
+
+use record_support::support::knee_sim_status;
 use std::time::Duration;
 
 use knee_sim::msgs::geometry_msgs::PoseStamped;
@@ -597,29 +599,17 @@ fn not_mcap_files_are_one_line_errors() {
     }
 }
 
-fn knee_sim(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn info_command() {
     let dir = scratch("cli");
     let good = dir.join("good.mcap");
     let n = record_flexion(&good, 3);
     let g = good.to_str().unwrap();
-    let (code, out, _) = knee_sim(&["info", g]);
+    let (code, out, _) = knee_sim_status(&["info", g]);
     assert_eq!(code, 0);
     assert!(out.contains("/knee/flexion_angle"), "{out}");
     assert!(out.contains(&format!("Messages:          {n}")), "{out}");
-    let (code, out, _) = knee_sim(&["info", g, "--json"]);
+    let (code, out, _) = knee_sim_status(&["info", g, "--json"]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["message_count"], n);
@@ -632,23 +622,24 @@ fn info_command() {
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
     let c = cut.to_str().unwrap();
-    let (code, _, err) = knee_sim(&["info", c]);
+    let (code, _, err) = knee_sim_status(&["info", c]);
     assert_eq!(code, 2, "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("--recover"), "{err}");
     let fixed = dir.join("fixed.mcap");
-    let (code, out, err) = knee_sim(&["info", "--recover", c, "--out", fixed.to_str().unwrap()]);
+    let (code, out, err) =
+        knee_sim_status(&["info", "--recover", c, "--out", fixed.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("kept") && out.contains("dropped"), "{out}");
-    let (code, _, _) = knee_sim(&["info", fixed.to_str().unwrap()]);
+    let (code, _, _) = knee_sim_status(&["info", fixed.to_str().unwrap()]);
     assert_eq!(code, 0);
 
     let text = dir.join("gait.csv");
     std::fs::write(&text, "time,flexion\n").unwrap();
-    let (code, _, err) = knee_sim(&["info", text.to_str().unwrap()]);
+    let (code, _, err) = knee_sim_status(&["info", text.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("not an MCAP file"), "{err}");
-    let (code, _, err) = knee_sim(&["info", dir.join("missing.mcap").to_str().unwrap()]);
+    let (code, _, err) = knee_sim_status(&["info", dir.join("missing.mcap").to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
 }
 

@@ -11,34 +11,18 @@ use std::path::Path;
 use std::process::Command;
 
 mod python_support;
+mod support;
 
 use knee_sim::msgs::geometry_msgs::PoseStamped;
 use knee_sim::record::Reader;
 use python_support::python;
+use support::knee_sim_status;
 
-fn knee_sim_status(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
+/// Run `knee_sim`, which must succeed; its stdout.
 fn knee_sim(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "knee_sim {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    let (code, out, err) = knee_sim_status(args);
+    assert_eq!(code, 0, "knee_sim {args:?}: {err}");
+    out
 }
 
 #[test]

@@ -18,15 +18,12 @@ use knee_sim::msgs::visualization_msgs::{Marker, MarkerArray, MeshFile, UVCoordi
 use knee_sim::msgs::RosMessage;
 use knee_sim::record::{Qos, RecordOptions, Recorder};
 
-/// A fresh, empty scratch folder under the target dir (no temp-file crate needed).
+#[path = "../support/mod.rs"]
+pub mod support;
+
+/// A fresh, empty scratch folder under the target dir ([`support::scratch`]).
 pub fn scratch(name: &str) -> PathBuf {
-    let base = option_env!("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("knee_sim_tests"));
-    let dir = base.join(format!("{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("record", name)
 }
 
 pub fn time(k: u32) -> Time {

@@ -14,6 +14,16 @@ pub fn knee_sim(args: &[&str]) -> Output {
         .expect("run knee_sim")
 }
 
+/// Run `knee_sim` with `args`: (exit code, −1 if killed; stdout; stderr).
+pub fn knee_sim_status(args: &[&str]) -> (i32, String, String) {
+    let o = knee_sim(args);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// A fresh, empty scratch directory `<prefix>_<name>_<pid>` under the target's temp dir.
 pub fn scratch(prefix: &str, name: &str) -> PathBuf {
     let base = option_env!("CARGO_TARGET_TMPDIR")
