@@ -6,6 +6,7 @@
 //! Opens DDS participants: run inside the loopback-only namespace.
 
 mod common;
+mod support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -64,16 +65,9 @@ fn write_gait_bag(path: &Path, opts: RecordOptions, flexion: &str, load: &str) {
     rec.close().unwrap();
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("knee_sim_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn gait_bag_and_csv_give_the_same_feed() {
-    let dir = temp_dir("gait_feed");
+    let dir = support::scratch("node", "gait_feed");
     let exact = GaitOptions::exact(Extension::Cyclic);
     let csv = read_gait(&write_gait_csv(&dir), &exact, FLEXION, LOAD).unwrap();
     let bag = dir.join("gait.mcap");
@@ -173,7 +167,7 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
     if !netns::test_guard("node_runs_from_a_gait_and_records_a_readable_mcap") {
         return;
     }
-    let dir = temp_dir("node_gait");
+    let dir = support::scratch("node", "node_gait");
     let out = dir.join("out.mcap");
     let mut cfg = config(64, &[]);
     let exact = GaitOptions::exact(Extension::Cyclic);
@@ -354,7 +348,7 @@ fn real_node_records_the_walking_bag_and_closes_on_duration_and_signals() {
     if !netns::test_guard("real_node_records_the_walking_bag_and_closes_on_duration_and_signals") {
         return;
     }
-    let dir = temp_dir("real_node");
+    let dir = support::scratch("node", "real_node");
     // --duration 2: the node stops by itself and closes the file.
     let out = dir.join("run.mcap");
     let out_s = out.to_str().unwrap();

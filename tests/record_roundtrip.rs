@@ -17,9 +17,10 @@
 //! (`launch_scripts/netns.sh cargo test --test record_roundtrip`).
 
 mod common;
+mod support;
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
@@ -50,20 +51,13 @@ fn messages(path: &Path) -> Vec<RawMessage> {
         .unwrap()
 }
 
-fn temp_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("knee_sim_roundtrip_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved() {
     if !netns::test_guard("replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved")
     {
         return;
     }
-    let dir = temp_dir();
+    let dir = support::scratch("roundtrip", "replay");
     let bag = dir.join("in.mcap");
     let out = dir.join("out.mcap");
 
