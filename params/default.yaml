@@ -107,7 +107,7 @@ knee_sim:
       max_step: 0.001             # s, maximum step
       position_scale: 0.001       # m, error scale of the femur position (local error tolerance × scale)
       angle_scale: 0.001          # rad, error scale of the femur angles
-      velocity_scale: 0.1         # m/s, error scale of the femur velocity
+      velocity_scale: 1.0         # m/s, error scale of the femur velocity (position scale × 1000 1/s)
       angular_velocity_scale: 1.0 # rad/s, error scale of the femur angular velocity
     gait:
       body_weight: 75.0           # kg, subject body weight of the built-in profile

@@ -99,9 +99,20 @@ pub struct IntegratorParams {
     pub position_scale: f64,
     /// Error scale of the femur angles [rad]. Default 1e-3.
     pub angle_scale: f64,
-    /// Error scale of the femur velocity [m/s]. Default 0.1.
+    /// Error scale of the femur velocity [m/s]. Default 1.
+    ///
+    /// The velocity scales are the position scales × 1000 s⁻¹, the order of the stiff
+    /// contact mode's angular frequency (ω ≈ 2,300 rad/s): an error of one scale in
+    /// position or in velocity then carries about the same energy in that mode. The
+    /// contact pressure is less sensitive still: its damping part K·τ·Ḋ (τ = 1e-4 s)
+    /// weighs a velocity error 1/τ = 10⁴ s⁻¹ times less than a depth error. Measured on
+    /// two built-in gait cycles at 0.4 mm against a 100× tighter reference: peak
+    /// condyle forces within 0.03 %, volumetric wear within 0.01 % at 1 m/s as at
+    /// 0.1 m/s, with 27 % fewer evaluations (the step is held to the stiff mode's
+    /// velocity error, which a scale of 0.1 m/s over-weighted).
     pub velocity_scale: f64,
-    /// Error scale of the femur angular velocity [rad/s]. Default 1.
+    /// Error scale of the femur angular velocity [rad/s]. Default 1 (the angle scale ×
+    /// 1000 s⁻¹, as for the velocity).
     pub angular_velocity_scale: f64,
 }
 
@@ -113,7 +124,7 @@ impl Default for IntegratorParams {
             max_step: 1e-3,
             position_scale: 1e-3,
             angle_scale: 1e-3,
-            velocity_scale: 0.1,
+            velocity_scale: 1.0,
             angular_velocity_scale: 1.0,
         }
     }
