@@ -771,7 +771,7 @@ impl ContactModel {
         out.d
     }
 
-    /// One contact evaluation: detect → pressures → friction → resultants.
+    /// One contact evaluation: detect → pressures → friction and its resultants.
     pub fn evaluate(
         &self,
         state: &FemurState,
@@ -780,8 +780,7 @@ impl ContactModel {
     ) -> ContactResult {
         let tested = self.detect(state, scratch);
         let mut res = self.pressures(state, scratch);
-        self.friction(scratch, &res, friction);
-        self.resultants(state, scratch, &mut res);
+        self.friction(state, scratch, &mut res, friction);
         res.nodes_tested = tested;
         res
     }
@@ -949,20 +948,32 @@ impl ContactModel {
         s: &mut ContactScratch,
     ) {
         let widths = self.widths;
-        let mut record =
-            |i: u32, d: f64, hits: &mut Vec<(u32, f64, Vector3<f64>)>, n: Option<Vector3<f64>>| {
-                for ((list, dl), w) in into.iter_mut().zip(into_d.iter_mut()).zip(widths) {
-                    if d <= w {
-                        list.push(i);
-                        dl.push(d as f32);
-                    }
+        // inlined: called for every node that may matter (~2,000 per evaluation)
+        #[inline(always)]
+        fn record_into(
+            into: &mut [Vec<u32>],
+            into_d: &mut [Vec<f32>],
+            widths: &[f64; LEVELS],
+            i: u32,
+            d: f64,
+            hits: &mut Vec<(u32, f64, Vector3<f64>)>,
+            n: Option<Vector3<f64>>,
+        ) {
+            for ((list, dl), w) in into.iter_mut().zip(into_d.iter_mut()).zip(widths) {
+                if d <= *w {
+                    list.push(i);
+                    dl.push(d as f32);
                 }
-                if d <= 0.0 {
-                    if let Some(n) = n {
-                        hits.push((i, d, n));
-                    }
+            }
+            if d <= 0.0 {
+                if let Some(n) = n {
+                    hits.push((i, d, n));
                 }
-            };
+            }
+        }
+        let mut record = |i: u32, d: f64, hits: &mut Vec<(u32, f64, Vector3<f64>)>, n| {
+            record_into(into, into_d, &widths, i, d, hits, n)
+        };
         match &self.maps {
             Some(maps) => {
                 // fast path: the kernel's f32 depths, refined in f64 near contact
@@ -1116,41 +1127,47 @@ impl ContactModel {
 
     /// Stage 2: pressures, velocities and the per-condyle summaries before friction.
     pub fn pressures(&self, state: &FemurState, s: &mut ContactScratch) -> ContactResult {
-        s.contacts.clear();
         let mut res = ContactResult::default();
         let r = state.rotation;
-        let x = Point3::from(state.position);
+        let x = state.position;
         let mut cop = [Vector3::zeros(); 2];
-        for &(i, d, nf) in &s.hits {
+        let ContactScratch { hits, contacts, .. } = s;
+        contacts.clear();
+        contacts.reserve(hits.len());
+        for &(i, d, nf) in hits.iter() {
             let node = &self.grid.nodes[i as usize];
             let n_out = r * nf;
             let qf = node.position - n_out * d;
-            let u = kinematics::point_velocity(
-                &state.position,
-                &state.velocity,
-                &state.omega,
-                &qf.coords,
-            );
-            let (un, ut) = kinematics::split_velocity(&u, &n_out);
+            // lever arm Q_F − X of the node's forces about the femur origin
+            let arm = qf.coords - x;
+            let u = state.velocity + state.omega.cross(&arm);
+            let un = u.dot(&n_out);
             let ddot = -un;
             let k = self.stiffness[i as usize];
             let sigma = -k * d - k * self.tau * ddot;
             if sigma <= 0.0 {
                 continue;
             }
+            let ut = u - n_out * un;
             let c = node.condyle.index();
             let normal = -n_out;
-            let f = normal * (sigma * node.area);
+            let load = sigma * node.area;
+            let f = normal * load;
             let cs = &mut res.condyles[c];
             cs.force += f;
-            cs.moment += (qf - x).cross(&f);
+            cs.moment += arm.cross(&f);
             cs.area += node.area;
-            cs.load += sigma * node.area;
-            cs.max_pressure = cs.max_pressure.max(sigma);
+            cs.load += load;
+            // σ > 0 and D < 0 here: plain comparisons (no NaN handling needed)
+            if sigma > cs.max_pressure {
+                cs.max_pressure = sigma;
+            }
             cs.node_count += 1;
-            cs.max_depth = cs.max_depth.max(-d);
-            cop[c] += node.position.coords * (sigma * node.area);
-            s.contacts.push(NodeContact {
+            if -d > cs.max_depth {
+                cs.max_depth = -d;
+            }
+            cop[c] += node.position.coords * load;
+            contacts.push(NodeContact {
                 index: i,
                 condyle: node.condyle,
                 position: node.position,
@@ -1169,36 +1186,33 @@ impl ContactModel {
                 cs.centre_of_pressure = Point3::from(cp / cs.load);
             }
         }
-        res.nodes_in_contact = s.contacts.len();
+        res.nodes_in_contact = contacts.len();
         res
     }
 
-    /// Stage 3: the friction stage's traction at every node in contact.
+    /// Stages 3 and 4: the friction stage's traction at every node in contact, and the
+    /// friction resultants per condyle (F_μ = Σ traction·dA, eq. 21, moments at Q_F
+    /// about the femur origin) with the totals, in one pass.
     pub fn friction(
         &self,
+        state: &FemurState,
         s: &mut ContactScratch,
-        res: &ContactResult,
+        res: &mut ContactResult,
         stage: &mut dyn FrictionStage,
     ) {
+        let x = state.position;
+        let mut ff = [Vector3::zeros(); 2];
+        let mut fm = [Vector3::zeros(); 2];
         for c in &mut s.contacts {
-            let summary = &res.condyles[c.condyle.index()];
-            c.traction = stage.traction(c, summary);
-        }
-    }
-
-    /// Stage 4: friction resultants per condyle (F_μ = Σ traction·dA, eq. 21, moments at
-    /// Q_F about the femur origin) and the totals.
-    pub fn resultants(&self, state: &FemurState, s: &ContactScratch, res: &mut ContactResult) {
-        let x = Point3::from(state.position);
-        for cs in &mut res.condyles {
-            cs.friction_force = Vector3::zeros();
-            cs.friction_moment = Vector3::zeros();
-        }
-        for c in &s.contacts {
+            let k = c.condyle.index();
+            c.traction = stage.traction(c, &res.condyles[k]);
             let f = c.traction * c.area;
-            let cs = &mut res.condyles[c.condyle.index()];
-            cs.friction_force += f;
-            cs.friction_moment += (c.femur_point - x).cross(&f);
+            ff[k] += f;
+            fm[k] += (c.femur_point.coords - x).cross(&f);
+        }
+        for ((cs, f), m) in res.condyles.iter_mut().zip(ff).zip(fm) {
+            cs.friction_force = f;
+            cs.friction_moment = m;
         }
         let [a, b] = &res.condyles;
         res.force = a.force + b.force;
