@@ -94,7 +94,7 @@ pub const LAG_ERROR: f64 = 1.0;
 /// How long a divergence keeps `/diagnostics` at ERROR [s of wall time].
 const DIVERGENCE_LATCH: Duration = Duration::from_secs(5);
 /// Longest single increment [s].
-const MAX_INCREMENT: f64 = 0.005;
+pub const MAX_INCREMENT: f64 = 0.005;
 
 /// Why the node could not run.
 #[derive(Debug, thiserror::Error)]
