@@ -32,13 +32,15 @@
 //! beside the node. (`taskset -c 0` on the whole bench would make the node share its
 //! core with the peer's own polling, which a real deployment does not.)
 //!
-//! **Machine stalls.** A probe thread sleeps 1 ms in a loop and records every wake-up
-//! more than 2 ms late as a stall interval. The VM this runs on stalls now and then for
-//! tens of milliseconds (the whole machine: the same shows in a idle Python loop); every
-//! input sent during one arrives late whatever the node does. The p99 is printed over
-//! all samples and, separately, over the samples whose send→receive interval overlapped
-//! no stall (with the count left out), so the node's own latency and the machine's
-//! stalls can be told apart.
+//! **Machine stalls.** A probe thread on each CPU sleeps 1 ms in a loop and records
+//! every wake-up more than 2 ms late as a stall interval. The VM this runs on stalls now
+//! and then for tens of milliseconds (the whole machine: the same shows in an idle Python
+//! loop); every input sent during one arrives late whatever the node does. The p99 is
+//! printed over all samples and, separately, over the samples whose send→receive
+//! interval overlapped no stall on either CPU (with the count left out), so the node's
+//! own latency and the machine's stalls can be told apart. After a stall the node must
+//! also catch up the lost time, at the rate its spare capacity allows: those samples are
+//! late through the node's capacity and stay in the second figure.
 
 #[path = "../tests/common/mock_physics.rs"]
 mod mock_physics;
@@ -157,26 +159,30 @@ fn run(kind: &str, domain: u16, secs: f64) {
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
         }
     });
-    // Stall probe: the intervals in which a thread that sleeps 1 ms woke more than 2 ms
-    // late (the machine's own scheduling stalls, which no node can hide).
-    let (r3, stalls) = (
-        running.clone(),
-        Arc::new(Mutex::new(Vec::<(Instant, Instant)>::new())),
-    );
-    let s3 = stalls.clone();
-    let probe = std::thread::spawn(move || {
-        let mut prev = Instant::now();
-        while r3.load(Ordering::SeqCst) {
-            std::thread::sleep(Duration::from_millis(1));
-            let now = Instant::now();
-            if now - prev > Duration::from_millis(3) {
-                s3.lock()
-                    .unwrap()
-                    .push((prev + Duration::from_millis(1), now));
-            }
-            prev = now;
-        }
-    });
+    // Stall probes, one on each CPU (the node's and the peer's): the intervals in which
+    // a thread that sleeps 1 ms woke more than 2 ms late (the machine's own scheduling
+    // stalls, which no node can hide). The one on CPU 0 costs the node a wake-up per ms.
+    let stalls = Arc::new(Mutex::new(Vec::<(usize, Instant, Instant)>::new()));
+    let probes: Vec<_> = [0usize, 1]
+        .into_iter()
+        .map(|cpu| {
+            let (r3, s3) = (running.clone(), stalls.clone());
+            std::thread::spawn(move || {
+                pin_to_cpu(cpu);
+                let mut prev = Instant::now();
+                while r3.load(Ordering::SeqCst) {
+                    std::thread::sleep(Duration::from_millis(1));
+                    let now = Instant::now();
+                    if now - prev > Duration::from_millis(3) {
+                        s3.lock()
+                            .unwrap()
+                            .push((cpu, prev + Duration::from_millis(1), now));
+                    }
+                    prev = now;
+                }
+            })
+        })
+        .collect();
     let mut arrivals: Vec<(i64, Instant)> = Vec::new();
     let end = Instant::now() + Duration::from_secs_f64(secs);
     while Instant::now() < end {
@@ -187,13 +193,15 @@ fn run(kind: &str, domain: u16, secs: f64) {
     }
     running.store(false, Ordering::SeqCst);
     feeder.join().unwrap();
-    probe.join().unwrap();
+    for p in probes {
+        p.join().unwrap();
+    }
     stop.store(true, Ordering::SeqCst);
     let summary = node.join().unwrap().expect("node");
 
     let sent = sent.lock().unwrap().clone();
     let stalls = stalls.lock().unwrap().clone();
-    let stalled = |from: Instant, to: Instant| stalls.iter().any(|&(a, b)| a < to && b > from);
+    let stalled = |from: Instant, to: Instant| stalls.iter().any(|&(_, a, b)| a < to && b > from);
     let (mut computed, mut at_stamp) = (Vec::new(), Vec::new());
     let (mut computed_clean, mut at_stamp_clean) = (Vec::new(), Vec::new());
     // skip the first second (discovery, start-up)
@@ -267,14 +275,22 @@ fn run(kind: &str, domain: u16, secs: f64) {
         summary.sim_time / summary.compute_time.max(1e-12)
     );
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let lost: Duration = stalls.iter().map(|(a, b)| *b - *a).sum();
-    println!(
-        "  machine stalls: a 1 ms sleep woke > 2 ms late {} times ({} over 5 ms; worst {:.1} ms, {:.1} ms in all)",
-        stalls.len(),
-        stalls.iter().filter(|(a, b)| *b - *a > Duration::from_millis(4)).count(),
-        stalls.iter().map(|(a, b)| ms(*b - *a)).fold(0.0, f64::max),
-        ms(lost)
-    );
+    for cpu in [0usize, 1] {
+        let on: Vec<Duration> = stalls
+            .iter()
+            .filter(|s| s.0 == cpu)
+            .map(|(_, a, b)| *b - *a)
+            .collect();
+        let lost: Duration = on.iter().sum();
+        println!(
+            "  machine stalls on CPU {cpu}: a 1 ms sleep woke > 2 ms late {} times ({} over 5 ms; worst {:.1} ms, {:.1} ms in all = {:.1} % of the run)",
+            on.len(),
+            on.iter().filter(|d| **d > Duration::from_millis(4)).count(),
+            on.iter().map(|d| ms(*d)).fold(0.0, f64::max),
+            ms(lost),
+            lost.as_secs_f64() / secs * 100.0
+        );
+    }
     println!(
         "  poses received {} ({:.1} Hz), overruns {}; integrator steps {} accepted, {} rejected ({:.0} per simulated s)",
         arrivals.len(),
