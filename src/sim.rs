@@ -20,9 +20,14 @@
 //! a physical scale ([`ErrorScales`], `integrator.*_scale`): the default 5e-6 with a
 //! position scale of 1e-3 m means a local error of 5 nm per step in X, small against the
 //! tens of µm of contact penetration; angles use 1e-3 rad (5 µrad), velocities
-//! 0.1 m/s and 1 rad/s (0.5 µm/s and 5 µrad/s per step). Measured on the built-in gait:
-//! velocity scales ten times smaller triple the number of steps and change peak forces
-//! and wear by less than 0.1 %.
+//! 1 m/s and 1 rad/s (5 µm/s and 5 µrad/s per step): the position scales × 1000 s⁻¹, the
+//! order of the contact mode's frequency (see [`IntegratorParams::velocity_scale`]).
+//! Measured on the built-in gait at 0.4 mm against a 100× tighter tolerance: peak
+//! condyle forces within 0.03 % and volumetric wear within 0.01 %; a velocity scale of
+//! 0.1 m/s is no closer and takes 27 % more evaluations, 0.01 m/s about three times as
+//! many steps again.
+//!
+//! [`IntegratorParams::velocity_scale`]: crate::integrator::IntegratorParams::velocity_scale
 //!
 //! **Wear.** After every accepted step of length h, each node in contact adds
 //! `σ, u_t, |F_μ|` of the step's last stage evaluation (at t + h/2 for Fehlberg's pair:
