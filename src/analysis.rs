@@ -30,7 +30,7 @@ pub struct Spectrum {
     pub amplitude: Vec<f64>,
 }
 
-/// Resample samples `(t[i], v[i])` (t increasing, s) at `rate` Hz from t[0] to the last
+/// Resample samples `(t[i], v[i])` (t increasing, s) at `rate` Hz from `t[0]` to the last
 /// time by linear interpolation.
 pub fn resample_uniform(t: &[f64], v: &[f64], rate: f64) -> Vec<f64> {
     if t.is_empty() || t.len() != v.len() || rate <= 0.0 {

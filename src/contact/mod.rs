@@ -65,8 +65,8 @@
 //! 2. [`ContactModel::pressures`] — Q_F, U, Ḋ, u_t, σ; the per-condyle normal
 //!    resultants, area, centre of pressure, max pressure and node count; nodes with
 //!    σ > 0 become [`NodeContact`]s ([`ContactScratch::contacts`]);
-//! 3. [`ContactModel::friction`] — the [`FrictionStage`]'s traction at each contact node;
-//! 4. [`ContactModel::resultants`] — friction force and moment per condyle, totals.
+//! 3. [`ContactModel::friction`] — the [`FrictionStage`]'s traction at each contact
+//!    node, and in the same pass the friction force and moment per condyle; the totals.
 //!
 //! # Use
 //! ```no_run

@@ -1,5 +1,5 @@
 //! The real [`CaseRunner`]: one [`Simulation`] per case on the calling thread, driven
-//! cycle by cycle by the [`Runner`] until the case's [`CycleSpec`] is met.
+//! cycle by cycle by the [`Runner`] until the case's [`CycleSpec`](super::case::CycleSpec) is met.
 //!
 //! Samples of the last cycle: the femur pose at `trajectory_samples` even times (the
 //! runner's pose rate is set to give them), contact probes at the sample nearest each
