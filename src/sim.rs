@@ -465,11 +465,11 @@ impl ContactStage for EfContact {
         let mut ctx: [Option<crate::friction::FrictionContext>; 2] = [None, None];
         let mut stage = |n: &NodeContact, c: &CondyleSummary| {
             let i = n.condyle.index();
-            let cx = *ctx[i].get_or_insert_with(|| {
+            let cx = ctx[i].get_or_insert_with(|| {
                 let (srr, v_m) = rolling(pose, c);
                 friction.context(c.max_pressure, srr, v_m)
             });
-            friction.traction(&n.slip_velocity, n.pressure, &cx)
+            friction.traction(&n.slip_velocity, n.pressure, cx)
         };
         let res = self.model.evaluate(&state, &mut self.scratch, &mut stage);
         for (o, c) in out.iter_mut().zip(&res.condyles) {

@@ -772,11 +772,11 @@ impl ContactModel {
     }
 
     /// One contact evaluation: detect → pressures → friction and its resultants.
-    pub fn evaluate(
+    pub fn evaluate<F: FrictionStage + ?Sized>(
         &self,
         state: &FemurState,
         scratch: &mut ContactScratch,
-        friction: &mut dyn FrictionStage,
+        friction: &mut F,
     ) -> ContactResult {
         let tested = self.detect(state, scratch);
         let mut res = self.pressures(state, scratch);
@@ -1193,12 +1193,12 @@ impl ContactModel {
     /// Stages 3 and 4: the friction stage's traction at every node in contact, and the
     /// friction resultants per condyle (F_μ = Σ traction·dA, eq. 21, moments at Q_F
     /// about the femur origin) with the totals, in one pass.
-    pub fn friction(
+    pub fn friction<F: FrictionStage + ?Sized>(
         &self,
         state: &FemurState,
         s: &mut ContactScratch,
         res: &mut ContactResult,
-        stage: &mut dyn FrictionStage,
+        stage: &mut F,
     ) {
         let x = state.position;
         let mut ff = [Vector3::zeros(); 2];
