@@ -164,7 +164,9 @@ impl LowerBoundGrid {
             return out;
         }
         let f = (p - self.origin) / self.cell;
-        let idx = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 2);
+        // for v ≥ 0 the cast truncates, which is floor (and without SSE4.1 `floor` is a
+        // libm call); negative and NaN v give 0 either way
+        let idx = |v: f64, n: usize| (v.max(0.0) as usize).min(n - 2);
         let (i, j, k) = (
             idx(f.x, self.n[0]),
             idx(f.y, self.n[1]),
