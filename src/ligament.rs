@@ -427,28 +427,43 @@ pub fn wrap_path(
     if cx * cx + cy * cy >= rad * rad {
         return straight_path(p, q);
     }
-    let ap = py.atan2(px);
-    let aq = qy.atan2(qx);
-    let bp = (rad / dp).acos();
-    let bq = (rad / dq).acos();
+    // Tangent points without angles: from P (distance dp from the axis) the tangent
+    // points sit at ±β from P's direction u, cos β = r/dp, sin β = l/dp (l the tangent
+    // length); v is u turned +90°. Counter-clockwise the path leaves P at +βp and
+    // reaches Q at −βq, clockwise the reverse.
     let lp = (dp * dp - rad * rad).sqrt();
     let lq = (dq * dq - rad * rad).sqrt();
+    let (cp, sp) = (rad / dp, lp / dp);
+    let (cq, sq) = (rad / dq, lq / dq);
+    let (up, vp) = ((px / dp, py / dp), (-py / dp, px / dp));
+    let (uq, vq) = ((qx / dq, qy / dq), (-qy / dq, qx / dq));
+    let at = |u: (f64, f64), v: (f64, f64), c: f64, s: f64| (u.0 * c + v.0 * s, u.1 * c + v.1 * s);
+    let (t1_ccw, t2_ccw) = (at(up, vp, cp, sp), at(uq, vq, cq, -sq));
+    let (t1_cw, t2_cw) = (at(up, vp, cp, -sp), at(uq, vq, cq, sq));
+    // counter-clockwise angle from a to b in [0, 2π)
     let tau = std::f64::consts::TAU;
-    // counter-clockwise: T1 at ap + bp, T2 at aq − bq; clockwise: T1 at ap − bp, T2 at aq + bq
-    let d_ccw = ((aq - bq) - (ap + bp)).rem_euclid(tau);
-    let d_cw = ((ap - bp) - (aq + bq)).rem_euclid(tau);
-    let (ang1, ang2, arc) = if d_ccw <= d_cw {
-        (ap + bp, aq - bq, d_ccw)
+    let ccw = |a: (f64, f64), b: (f64, f64)| {
+        let g = (a.0 * b.1 - a.1 * b.0).atan2(a.0 * b.0 + a.1 * b.1);
+        if g < 0.0 {
+            g + tau
+        } else {
+            g
+        }
+    };
+    let d_ccw = ccw(t1_ccw, t2_ccw);
+    let d_cw = ccw(t2_cw, t1_cw);
+    let (dir1, dir2, arc) = if d_ccw <= d_cw {
+        (t1_ccw, t2_ccw, d_ccw)
     } else {
-        (ap - bp, aq + bq, d_cw)
+        (t1_cw, t2_cw, d_cw)
     };
     let l2 = lp + rad * arc + lq;
     let dz = qz - pz;
     let z1 = pz + dz * lp / l2;
     let z2 = pz + dz * (lp + rad * arc) / l2;
-    let pt = |ang: f64, z: f64| c + e1 * (rad * ang.cos()) + e2 * (rad * ang.sin()) + a * z;
-    let t1 = pt(ang1, z1);
-    let t2 = pt(ang2, z2);
+    let pt = |d: (f64, f64), z: f64| c + e1 * (rad * d.0) + e2 * (rad * d.1) + a * z;
+    let t1 = pt(dir1, z1);
+    let t2 = pt(dir2, z2);
     Path {
         length: (l2 * l2 + dz * dz).sqrt(),
         dir_p: (t1 - p).normalize(),
@@ -711,6 +726,52 @@ mod tests {
             r,
         );
         assert!(!s.wrapped && (s.length - 4.0).abs() < 1e-12);
+    }
+
+    /// The angle form of the geodesic (atan2/acos of the tangent points), as the
+    /// independent reference of the algebraic one.
+    fn wrap_by_angles(p: (f64, f64, f64), q: (f64, f64, f64), rad: f64) -> (f64, [f64; 2]) {
+        let (dp, dq) = (p.0.hypot(p.1), q.0.hypot(q.1));
+        let (ap, aq) = (p.1.atan2(p.0), q.1.atan2(q.0));
+        let (bp, bq) = ((rad / dp).acos(), (rad / dq).acos());
+        let tau = std::f64::consts::TAU;
+        let d_ccw = ((aq - bq) - (ap + bp)).rem_euclid(tau);
+        let d_cw = ((ap - bp) - (aq + bq)).rem_euclid(tau);
+        let (a1, arc) = if d_ccw <= d_cw {
+            (ap + bp, d_ccw)
+        } else {
+            (ap - bp, d_cw)
+        };
+        let l2 = (dp * dp - rad * rad).sqrt() + rad * arc + (dq * dq - rad * rad).sqrt();
+        let dz = q.2 - p.2;
+        ((l2 * l2 + dz * dz).sqrt(), [rad * a1.cos(), rad * a1.sin()])
+    }
+
+    #[test]
+    fn wrap_path_agrees_with_the_angle_form() {
+        // P and Q around a unit-radius cylinder along z, on every side of it
+        let mut wrapped = 0;
+        for i in 0..24 {
+            for j in 0..24 {
+                let (a, b) = (i as f64 * 0.2618, j as f64 * 0.2618 + 0.1);
+                let (rp, rq) = (1.3 + 0.05 * i as f64, 2.0 + 0.1 * j as f64);
+                let p = Vector3::new(rp * a.cos(), rp * a.sin(), 0.1 * i as f64);
+                let q = Vector3::new(rq * b.cos(), rq * b.sin(), -0.2 * j as f64);
+                let path = wrap_path(&p, &q, &Vector3::zeros(), &Vector3::z(), 1.0);
+                if !path.wrapped {
+                    continue;
+                }
+                wrapped += 1;
+                let (len, t1) = wrap_by_angles((p.x, p.y, p.z), (q.x, q.y, q.z), 1.0);
+                assert!(
+                    (path.length - len).abs() < 1e-12 * len,
+                    "{i} {j}: {} vs {len}",
+                    path.length
+                );
+                assert!((path.t1.x - t1[0]).abs() < 1e-12 && (path.t1.y - t1[1]).abs() < 1e-12);
+            }
+        }
+        assert!(wrapped > 100, "{wrapped} wrapped cases");
     }
 
     #[test]
