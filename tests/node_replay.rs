@@ -71,7 +71,7 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
         .join("tests/python/node_replay_peer.py");
     let mut child = std::process::Command::new(&py)
         .arg(&script)
-        .args(["65", "5"])
+        .args(["65", "30", "100", "10"])
         .current_dir(script.parent().unwrap())
         .stdout(std::process::Stdio::piped())
         .spawn()
@@ -84,13 +84,21 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
     let opts = ReplayOptions {
         rate: 2.0,
         clock_hz: Some(50.0),
-        delay: 2.0,
+        delay: 0.5,
+        wait_for_subscribers: Some(20.0),
         domain_id: 65,
         remaps: vec![("/custom/raw".into(), "/custom/renamed".into())],
         stop: Arc::new(AtomicBool::new(false)),
         ..ReplayOptions::default()
     };
     let s = replay(&bag, &opts).expect("replay");
+    // waited for the Cyclone reader instead of guessing a discovery delay (a fixed 2 s
+    // lost the first pose once in CI)
+    assert!(
+        s.unsubscribed.is_empty(),
+        "no subscriber on {:?}",
+        s.unsubscribed
+    );
     assert_eq!(s.published["/knee/femur_pose"], 100);
     assert_eq!(s.published["/custom/renamed"], 10);
     assert_eq!(s.passes, 1);

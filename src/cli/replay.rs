@@ -32,6 +32,12 @@ pub struct ReplayArgs {
     /// Wait this many seconds before the first message (discovery).
     #[arg(long, default_value_t = 0.5, value_name = "S")]
     pub delay: f64,
+    /// First wait until every replayed topic has a subscriber, at most S seconds
+    /// (default 10), then --delay; topics still without one are named and replayed
+    /// anyway. Without it, messages sent before a late subscriber is discovered are
+    /// lost to it (volatile QoS), as with `ros2 bag play`.
+    #[arg(long = "wait-for-subscribers", num_args = 0..=1, default_missing_value = "10", value_name = "S")]
+    pub wait_for_subscribers: Option<f64>,
     /// Remap a topic: FROM:=TO (repeatable; also `--ros-args -r FROM:=TO`).
     #[arg(long = "remap", value_name = "FROM:=TO")]
     pub remap: Vec<String>,
@@ -61,6 +67,7 @@ impl ReplayArgs {
             topics: self.topics.clone(),
             start_offset: self.start_offset,
             delay: self.delay,
+            wait_for_subscribers: self.wait_for_subscribers,
             remaps,
             domain_id: domain_id()?,
             node_name: ros
@@ -79,6 +86,20 @@ impl ReplayArgs {
             Err(NodeError::Lib(e)) => return Err(e.into()),
             Err(e) => return Err(e.into()),
         };
+        if self.wait_for_subscribers.is_some() {
+            if s.unsubscribed.is_empty() {
+                eprintln!(
+                    "knee_sim replay: every topic had a subscriber after {:.2} s",
+                    s.waited
+                );
+            } else {
+                eprintln!(
+                    "knee_sim replay: no subscriber after {:.1} s on {}; replayed anyway",
+                    s.waited,
+                    s.unsubscribed.join(", ")
+                );
+            }
+        }
         let total: u64 = s.published.values().sum();
         eprintln!(
             "knee_sim replay: {total} messages on {} topics, {} passes, {} /clock, {} skipped",

@@ -49,6 +49,10 @@ pub struct ReplayOptions {
     pub start_offset: f64,
     /// Wait this long before the first message (lets subscribers discover us) [s].
     pub delay: f64,
+    /// Before the delay, wait until every replayed topic has a subscriber (discovered
+    /// on the DDS graph), at most this long [s]; topics still without one are listed in
+    /// [`ReplaySummary::unsubscribed`] and replayed anyway. None: don't wait.
+    pub wait_for_subscribers: Option<f64>,
     /// Topic remapping `(from, to)` (bag names are absolute).
     pub remaps: Vec<(String, String)>,
     /// DDS domain.
@@ -72,6 +76,7 @@ impl Default for ReplayOptions {
             topics: Vec::new(),
             start_offset: 0.0,
             delay: 0.0,
+            wait_for_subscribers: None,
             remaps: Vec::new(),
             domain_id: 0,
             node_name: "knee_sim_replay".into(),
@@ -93,6 +98,11 @@ pub struct ReplaySummary {
     pub passes: u64,
     /// Messages not forwarded (unknown encapsulation, write errors).
     pub skipped: u64,
+    /// Topics that had no subscriber when [`ReplayOptions::wait_for_subscribers`] ran
+    /// out (empty when it was not asked for).
+    pub unsubscribed: Vec<String>,
+    /// How long the wait for subscribers took [s].
+    pub waited: f64,
 }
 
 /// A message body already in CDR.
@@ -291,6 +301,33 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             std::thread::sleep((at - now).min(Duration::from_millis(5)));
         }
     };
+    if let Some(limit) = opts.wait_for_subscribers {
+        // a subscriber discovered on the graph is matched by our writer in the same
+        // discovery round; `delay` then covers the reliable handshake
+        let t0 = Instant::now();
+        let until = t0 + Duration::from_secs_f64(limit.max(0.0));
+        let clock_topic = names.topic("/clock");
+        let topics: Vec<&str> = writers
+            .values()
+            .map(|w| w.name.as_str())
+            .chain(clock_pub.as_ref().map(|_| clock_topic.as_str()))
+            .collect();
+        let missing = |node: &ros2_client::Node| -> Vec<String> {
+            topics
+                .iter()
+                .filter(|n| node.subscription_count(n) == 0)
+                .map(|n| n.to_string())
+                .collect()
+        };
+        let mut left = missing(&node);
+        while !left.is_empty() && Instant::now() < until && !opts.stop.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(10));
+            left = missing(&node);
+        }
+        left.sort();
+        summary.unsubscribed = left;
+        summary.waited = t0.elapsed().as_secs_f64();
+    }
     let delay_until = Instant::now() + Duration::from_secs_f64(opts.delay.max(0.0));
     sleep_until(delay_until, &opts.stop);
     let clock_period = opts

@@ -1,9 +1,10 @@
 """Cyclone DDS subscriber for the replay test: listens for SECONDS to
 rt/knee/femur_pose (PoseStamped), rt/custom/renamed (a type unknown to knee_sim,
 foo_msgs/msg/Bar {uint32 n; string s}) and rt/clock (rosgraph_msgs/Clock), and prints
-JSON with arrival times and values.
+JSON with arrival times and values. With POSES and BARS it stops early, half a second
+after it has that many of each (so a late clock message still comes in).
 
-    node_replay_peer.py DOMAIN_ID SECONDS
+    node_replay_peer.py DOMAIN_ID SECONDS [POSES BARS]
 """
 import json
 import sys
@@ -38,7 +39,11 @@ readers = {
 got = {k: [] for k in readers}
 print("ready", flush=True)
 end = time.time() + float(sys.argv[2])
+want = (int(sys.argv[3]), int(sys.argv[4])) if len(sys.argv) > 4 else None
 while time.time() < end:
+    if want and len(got["pose"]) >= want[0] and len(got["bar"]) >= want[1]:
+        end = min(end, time.time() + 0.5)
+        want = None
     now = time.time()
     for k, r in readers.items():
         for s in r.take(N=200):
