@@ -1138,17 +1138,16 @@ impl ContactModel {
             let node = &self.grid.nodes[i as usize];
             let n_out = r * nf;
             let qf = node.position - n_out * d;
-            // lever arm Q_F − X of the node's forces about the femur origin
-            let arm = qf.coords - x;
-            let u = state.velocity + state.omega.cross(&arm);
-            let un = u.dot(&n_out);
+            let u = kinematics::point_velocity(&x, &state.velocity, &state.omega, &qf.coords);
+            let (un, ut) = kinematics::split_velocity(&u, &n_out);
             let ddot = -un;
             let k = self.stiffness[i as usize];
             let sigma = -k * d - k * self.tau * ddot;
             if sigma <= 0.0 {
                 continue;
             }
-            let ut = u - n_out * un;
+            // lever arm Q_F − X of the node's forces about the femur origin
+            let arm = qf.coords - x;
             let c = node.condyle.index();
             let normal = -n_out;
             let load = sigma * node.area;
