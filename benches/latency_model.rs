@@ -12,14 +12,14 @@
 //!
 //! How: it drives the node's own physics adapter ([`SimPhysics`]) through the node's own
 //! input buffer exactly as the node's physics thread does — built-in gait at 100 Hz,
-//! increments that end at the next pose instant (200 Hz), pressure instant (50 Hz), the
-//! newest input or after [`MAX_INCREMENT`], a snapshot at every publishing instant — and
-//! times every increment. The run is deterministic (same inputs, same increments, same
-//! integrator steps), so it is repeated `--reps` times and each increment keeps its
-//! *smallest* wall time (a stall only ever adds time) or, more conservatively, its
-//! *median* one (robust to a stall in fewer than half of the repetitions). Three phases of the input stamps
-//! against the pose grid (1, 2.5 and 4 ms) are run, as a live peer's stamps fall
-//! anywhere.
+//! increments that end where the node's do ([`increment_end`]: the next pose instant
+//! (200 Hz), pressure instant (50 Hz), the newest input or `MAX_INCREMENT`), a snapshot
+//! at every publishing instant — and times every increment. The run is deterministic
+//! (same inputs, same increments, same integrator steps), so it is repeated `--reps`
+//! times and each increment keeps its *smallest* wall time (a stall only ever adds time)
+//! or, more conservatively, its *median* one (robust to a stall in fewer than half of
+//! the repetitions). Three phases of the input stamps against the pose grid (1, 2.5 and
+//! 4 ms) are run, as a live peer's stamps fall anywhere.
 //!
 //! Then the node is replayed on that cost: input k arrives at its stamp (wall = sim
 //! time, no transport delay); an increment starts when the previous one has finished
@@ -35,7 +35,7 @@ use std::time::Instant;
 use knee_sim::gait::Gait;
 use knee_sim::node::input::InputBuffer;
 use knee_sim::node::physics::NodePhysics;
-use knee_sim::node::runtime::MAX_INCREMENT;
+use knee_sim::node::runtime::{grid_next, increment_end};
 use knee_sim::node::sim_physics::SimPhysics;
 use knee_sim::Params;
 
@@ -54,10 +54,6 @@ struct Increment {
     pose: bool,
 }
 
-fn grid_next(t: f64, rate: f64) -> f64 {
-    ((t * rate + 1e-6).floor() + 1.0) / rate
-}
-
 /// One run of the node's physics loop over `inputs` stamps.
 fn run(params: &Params, gait: &Gait, stamps: &[f64]) -> Vec<Increment> {
     let mut physics = SimPhysics::new(params).expect("default model");
@@ -72,7 +68,7 @@ fn run(params: &Params, gait: &Gait, stamps: &[f64]) -> Vec<Increment> {
         buffer.push_flexion(tk, g.flexion).expect("gait flexion");
         buffer.push_load(tk, g.force, g.moment).expect("gait load");
         while t < tk - 1e-12 {
-            let t_evt = next_pose.min(next_press).min(tk).min(t + MAX_INCREMENT);
+            let t_evt = increment_end(t, next_pose, next_press, tk);
             let window = buffer.window(t);
             let w0 = Instant::now();
             physics.advance_to(t_evt, &window).expect("physics");

@@ -569,8 +569,17 @@ impl RunState {
     }
 }
 
-fn grid_next(t: f64, rate: f64) -> f64 {
+/// The first publishing instant `k / rate` after `t` [s] (an instant within 1e-6
+/// periods of `t` counts as reached).
+pub fn grid_next(t: f64, rate: f64) -> f64 {
     ((t * rate + 1e-6).floor() + 1.0) / rate
+}
+
+/// Where the physics' next increment from `t` ends [s]: at the next pose or pressure
+/// instant, at `target` (the newest input; never beyond), or after [`MAX_INCREMENT`],
+/// whichever comes first.
+pub fn increment_end(t: f64, next_pose: f64, next_press: f64, target: f64) -> f64 {
+    next_pose.min(next_press).min(target).min(t + MAX_INCREMENT)
 }
 
 fn physics_thread(
@@ -889,7 +898,7 @@ fn physics_thread(
             continue;
         }
 
-        let t_evt = next_pose.min(next_press).min(target).min(t + MAX_INCREMENT);
+        let t_evt = increment_end(t, next_pose, next_press, target);
         let window = sh.inputs.lock().window(t);
         let w0 = Instant::now();
         let result = physics.advance_to(t_evt, &window);
