@@ -728,8 +728,8 @@ mod tests {
         assert!(!s.wrapped && (s.length - 4.0).abs() < 1e-12);
     }
 
-    /// The angle form of the geodesic (atan2/acos of the tangent points), as the
-    /// independent reference of the algebraic one.
+    /// The angle form of the geodesic (atan2/acos of the tangent points): the textbook
+    /// construction, a second derivation beside the algebraic one.
     fn wrap_by_angles(p: (f64, f64, f64), q: (f64, f64, f64), rad: f64) -> (f64, [f64; 2]) {
         let (dp, dq) = (p.0.hypot(p.1), q.0.hypot(q.1));
         let (ap, aq) = (p.1.atan2(p.0), q.1.atan2(q.0));
@@ -748,7 +748,7 @@ mod tests {
     }
 
     #[test]
-    fn wrap_path_agrees_with_the_angle_form() {
+    fn wrap_path_is_the_geodesic_on_every_side_of_the_cylinder() {
         // P and Q around a unit-radius cylinder along z, on every side of it
         let mut wrapped = 0;
         for i in 0..24 {
@@ -762,6 +762,25 @@ mod tests {
                     continue;
                 }
                 wrapped += 1;
+                // properties of the geodesic that hold whatever the formulation: both
+                // tangent points on the cylinder, each straight part tangent to it in the
+                // cross-section (radius ⊥ segment), the helix between them at the slope
+                // of the whole unrolled path
+                for (t, e) in [(path.t1, p), (path.t2, q)] {
+                    assert!(
+                        (t.x.hypot(t.y) - 1.0).abs() < 1e-12,
+                        "{i} {j}: off the cylinder"
+                    );
+                    let tangency = t.x * (e.x - t.x) + t.y * (e.y - t.y);
+                    assert!(tangency.abs() < 1e-12, "{i} {j}: not tangent ({tangency})");
+                }
+                let planar = |a: Vector3<f64>, b: Vector3<f64>| (a.x - b.x).hypot(a.y - b.y);
+                let slope = (q.z - p.z) / (path.length.powi(2) - (q.z - p.z).powi(2)).sqrt();
+                assert!(
+                    ((path.t1.z - p.z) - slope * planar(path.t1, p)).abs() < 1e-12,
+                    "{i} {j}: helix slope"
+                );
+                // and the angle form (atan2/acos of the tangent points) of the same path
                 let (len, t1) = wrap_by_angles((p.x, p.y, p.z), (q.x, q.y, q.z), 1.0);
                 assert!(
                     (path.length - len).abs() < 1e-12 * len,
