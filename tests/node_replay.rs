@@ -3,6 +3,7 @@
 //! --clock, --topics. Run inside the loopback-only namespace.
 
 mod common;
+mod support;
 
 use std::io::BufRead;
 use std::sync::atomic::AtomicBool;
@@ -62,8 +63,7 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
     let Some(py) = python_with("cyclonedds") else {
         return;
     };
-    let dir = std::env::temp_dir().join(format!("knee_sim_replay_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = support::scratch("replay", "cyclone");
     let bag = dir.join("in.mcap");
     write_bag(&bag);
 

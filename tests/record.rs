@@ -8,8 +8,6 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
-
-use record_support::support::knee_sim_status;
 use std::time::Duration;
 
 use knee_sim::msgs::geometry_msgs::PoseStamped;
@@ -17,6 +15,7 @@ use knee_sim::msgs::sensor_msgs::PointCloud2;
 use knee_sim::msgs::std_msgs::Float64;
 use knee_sim::record::{self, Qos, RecordOptions, Recorder};
 use knee_sim::Error;
+use record_support::support::knee_sim_status;
 use record_support::*;
 
 fn mcap_summary(path: &Path) -> mcap::Summary {
