@@ -59,15 +59,20 @@ impl Peer {
             )
             .unwrap();
         let node = &self.node;
-        with_timeout(
-            async {
-                client.wait_for_service(node).await;
-                client.async_call_service(req).await
-            },
-            20,
-        )
-        .unwrap_or_else(|| panic!("{service}: no response within 20 s"))
-        .unwrap_or_else(|e| panic!("{service}: {e:?}"))
+        with_timeout(client.wait_for_service(node), 20)
+            .unwrap_or_else(|| panic!("{service}: no server matched within 20 s"));
+        // `wait_for_service` only sees this side of discovery: the server's response
+        // writer may not have matched this fresh client's response reader yet, and a
+        // reply sent before that is lost (the node has applied the request; the log
+        // says so). The calls here are idempotent, so a lost reply is retried on the
+        // same client; a node that never answers still fails after 4 attempts.
+        for attempt in 1..=4 {
+            match with_timeout(client.async_call_service(req.clone()), 5) {
+                Some(r) => return r.unwrap_or_else(|e| panic!("{service}: {e:?}")),
+                None => eprintln!("{service}: no reply within 5 s (attempt {attempt} of 4)"),
+            }
+        }
+        panic!("{service}: no response to 4 attempts of 5 s each")
     }
 
     fn set(&mut self, name: &str, value: ParameterValue) -> (bool, String) {
