@@ -17,7 +17,9 @@
 //!
 //! Bad samples are dropped and counted ([`Rejection`]): non-finite values, a force
 //! above [`MAX_FORCE`] or a moment above [`MAX_MOMENT`], a flexion outside
-//! [`FLEXION_RANGE`], or a stamp older than the newest sample already held.
+//! [`FLEXION_RANGE`], a stamp older than the newest sample already held, or a stamp
+//! more than [`OFF_CLOCK`] away from the node's clock (a different time base: a bag's
+//! stamps replayed into a node on wall time).
 
 use std::collections::VecDeque;
 
@@ -33,6 +35,10 @@ pub const MAX_MOMENT: f64 = 2_000.0;
 pub const FLEXION_RANGE: (f64, f64) = (-0.5, 2.5);
 /// How far back samples are kept [s].
 pub const HISTORY: f64 = 2.0;
+/// A stamp farther than this from the node's clock [s] is on another time base, not
+/// late or early: typically the stamps of a bag replayed without `/clock` into a node on
+/// wall time (`use_sim_time: false`), or a publisher whose clock is not the node's.
+pub const OFF_CLOCK: f64 = 60.0;
 /// Samples kept per input at most.
 pub const MAX_SAMPLES: usize = 4096;
 /// Samples before the start of an increment that a window includes: the interval the
@@ -61,6 +67,8 @@ pub enum Rejection {
     FlexionOutOfRange,
     /// Stamp older than the newest sample held (out of order).
     Stale,
+    /// Stamp more than [`OFF_CLOCK`] from the node's clock.
+    OffClock,
 }
 
 impl Rejection {
@@ -72,6 +80,7 @@ impl Rejection {
             Rejection::AbsurdMoment => "moment magnitude above 2 kN·m",
             Rejection::FlexionOutOfRange => "flexion outside -0.5…2.5 rad",
             Rejection::Stale => "stamp older than the newest sample",
+            Rejection::OffClock => "stamp more than 60 s away from the node's clock",
         }
     }
 
@@ -83,16 +92,18 @@ impl Rejection {
             Rejection::AbsurdMoment => "dropped_absurd_moment",
             Rejection::FlexionOutOfRange => "dropped_flexion_range",
             Rejection::Stale => "dropped_stale",
+            Rejection::OffClock => "dropped_off_clock",
         }
     }
 
     /// Every rejection kind.
-    pub const ALL: [Rejection; 5] = [
+    pub const ALL: [Rejection; 6] = [
         Rejection::NotFinite,
         Rejection::AbsurdForce,
         Rejection::AbsurdMoment,
         Rejection::FlexionOutOfRange,
         Rejection::Stale,
+        Rejection::OffClock,
     ];
 }
 
@@ -104,7 +115,7 @@ pub struct InputCounters {
     /// Samples skipped because they came less than [`MIN_SPACING`] after the previous.
     pub thinned: u64,
     /// Dropped samples by [`Rejection`] (index = position in [`Rejection::ALL`]).
-    pub dropped: [u64; 5],
+    pub dropped: [u64; Rejection::ALL.len()],
 }
 
 impl InputCounters {
@@ -144,6 +155,16 @@ impl InputBuffer {
         let i = Rejection::ALL.iter().position(|x| *x == r).unwrap_or(0);
         self.counters.dropped[i] += 1;
         r
+    }
+
+    /// Check a sample's stamp `t` against the node's clock `now` (both simulation time
+    /// [s]) before it is pushed: more than [`OFF_CLOCK`] apart, it is counted and
+    /// rejected ([`Rejection::OffClock`]).
+    pub fn check_stamp(&mut self, t: f64, now: f64) -> Result<(), Rejection> {
+        if (t - now).abs() > OFF_CLOCK {
+            return Err(self.count(Rejection::OffClock));
+        }
+        Ok(())
     }
 
     /// Add a flexion sample: stamp `t` [s], angle [rad].
@@ -637,6 +658,12 @@ mod tests {
             .push_load(0.1, Vector3::new(0.0, -19_999.0, 0.0), z)
             .is_ok());
         assert_eq!(b.known_until(), Some(0.1));
+        // A bag's 1970 stamp seen by a node on wall time, and one a minute ahead.
+        let now = 1.8e9;
+        assert_eq!(b.check_stamp(5.0 - now, 0.1), Err(Rejection::OffClock));
+        assert_eq!(b.check_stamp(0.1 + 60.5, 0.1), Err(Rejection::OffClock));
+        assert_eq!(b.check_stamp(0.1 - 59.5, 0.1), Ok(()));
+        assert_eq!(b.check_stamp(0.1 + 59.5, 0.1), Ok(()));
         let c = b.counters();
         assert_eq!((c.flexion_accepted, c.load_accepted), (1, 1));
         assert_eq!(c.dropped(Rejection::NotFinite), 2);
@@ -644,7 +671,8 @@ mod tests {
         assert_eq!(c.dropped(Rejection::Stale), 1);
         assert_eq!(c.dropped(Rejection::AbsurdForce), 1);
         assert_eq!(c.dropped(Rejection::AbsurdMoment), 1);
-        assert_eq!(c.dropped_total(), 7);
+        assert_eq!(c.dropped(Rejection::OffClock), 2);
+        assert_eq!(c.dropped_total(), 9);
     }
 
     #[test]

@@ -1006,10 +1006,46 @@ impl InputSide {
         if let Some(r) = &self.recording {
             r.rec.write(&r.flexion, receive_ns, ns, msg);
         }
+        if !self.on_the_clock(&self.flexion_topic, t, ns) {
+            return;
+        }
         let r = self.inputs.lock().push_flexion(t, msg.data);
         self.outcome(r, &self.flexion_topic, || {
             format!("flexion = {} rad", msg.data)
         });
+    }
+
+    /// Whether a sample stamped `ns` (simulation time `t`) is on the node's time base;
+    /// if not ([`super::input::OFF_CLOCK`]), it is counted and dropped, and the log says
+    /// what the two clocks read and the likely cause.
+    fn on_the_clock(&self, topic: &str, t: f64, ns: i64) -> bool {
+        let (Some(now), Some(now_ns)) = (self.clock.t(), self.clock.now_ns()) else {
+            return true;
+        };
+        let r = self.inputs.lock().check_stamp(t, now);
+        if r.is_ok() {
+            return true;
+        }
+        self.outcome(r, topic, || {
+            let clock = if self.clock.is_sim() {
+                "/clock"
+            } else {
+                "the node's wall clock"
+            };
+            let cause = if self.clock.is_sim() {
+                "the publisher does not stamp with /clock time"
+            } else {
+                "replaying a bag? start the node with use_sim_time:=true and replay with \
+                 --clock (`knee_sim replay --clock`, `ros2 bag play --clock`)"
+            };
+            format!(
+                "stamp {:.3} s, {clock} {:.3} s ({:+.3e} s); {cause}",
+                ns as f64 * 1e-9,
+                now_ns as f64 * 1e-9,
+                t - now
+            )
+        });
+        false
     }
 
     /// Wake the physics for an accepted sample; say why a rejected one was dropped
@@ -1047,6 +1083,9 @@ impl InputSide {
         };
         if let Some(r) = &self.recording {
             r.rec.write(&r.load, receive_ns, publish_ns, msg);
+        }
+        if !self.on_the_clock(&self.load_topic, t, stamp_ns) {
+            return;
         }
         let f = msg.wrench.force;
         let m = msg.wrench.torque;

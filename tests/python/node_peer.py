@@ -301,6 +301,10 @@ def faults_scenario(peer):
             header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia"),
             wrench=Wrench(force=Vector3(x=fx, y=fy, z=0.0), torque=Vector3(x=m, y=0.0, z=0.0))))
         peer.run(0.02, t0, normal)
+    # A valid load stamped on another time base (a bag's 1970 stamps on a wall clock).
+    peer.w_load.write(WrenchStamped(
+        header=Header(stamp=Time(sec=5, nanosec=0), frame_id="tibia"),
+        wrench=Wrench(force=Vector3(x=0.0, y=-500.0, z=0.0), torque=Vector3(x=0.0, y=0.0, z=0.0))))
     peer.run(0.3, t0, normal)
     # A valid but (for the test double) diverging load.
     peer.run(0.05, t0, lambda t: {"fy": -500.0, "fx": 9500.0}, rate=100.0)
@@ -326,6 +330,8 @@ def faults_scenario(peer):
         check(int(last["dropped_flexion_range"]) == 2, f"dropped_flexion_range {last['dropped_flexion_range']}")
         check(int(last["dropped_absurd_force"]) == 1, "dropped_absurd_force")
         check(int(last["dropped_absurd_moment"]) == 1, "dropped_absurd_moment")
+        check(int(last["dropped_off_clock"]) == 1, f"dropped_off_clock {last['dropped_off_clock']}")
+        check(int(last["dropped_stale"]) == 0, f"dropped_stale {last['dropped_stale']}")
         check(any(s.level == 1 and "dropped" in s.message for _, s, _ in ins), "no WARN for dropped inputs")
         check(any(s.level == 1 and "holding" in s.message for _, s, _ in ins), "no WARN for the input timeout")
     state = [(w, s, v) for (w, s, v) in sts if s.name == "knee_sim: state"]
@@ -333,6 +339,8 @@ def faults_scenario(peer):
     logs = [s for _, s in g["rosout"]]
     report["rosout"] = [(s.level, s.msg[:80]) for s in logs][:12]
     check(any(s.level == 30 and "dropped" in s.msg for s in logs), "no rosout WARN about a dropped input")
+    check(any(s.level == 30 and "away from the node's clock" in s.msg and "use_sim_time:=true" in s.msg
+              for s in logs), "no rosout WARN naming the off-clock stamp and use_sim_time")
     check(any(s.level == 40 and "diverged" in s.msg for s in logs), "no rosout ERROR about the divergence")
     check(any(s.level == 30 and "holding" in s.msg for s in logs), "no rosout WARN about holding the input")
     check(all(s.name == "knee_sim" for s in logs), "rosout logger name")
