@@ -593,6 +593,7 @@ fn physics_thread(
     let mut divergences = 0u64;
     let mut last_divergence: Option<(Instant, String)> = None;
     let mut overruns = 0u64;
+    let mut cycles_completed = 0u64;
     let mut overruns_at_diag = 0u64;
     let mut compute = Duration::ZERO;
     let mut coarsened: Vec<String> = Vec::new();
@@ -949,9 +950,13 @@ fn physics_thread(
         }
         if let Some(w) = physics.completed_cycle() {
             let stamp = sh.clock.stamp_ns(t);
+            cycles_completed += 1;
+            let m = &w.methods[2];
             sh.log.info(&format!(
-                "gait cycle completed at t = {t:.3} s: {} cycles, max creep {:.3e} m",
-                w.cycles, w.max_creep
+                "gait cycle {cycles_completed} completed at t = {t:.3} s; damage estimated for {} \
+                 cycles (wear.cycles): max creep {:.3e} m, max linear wear {:.3e} m medial, \
+                 {:.3e} m lateral (method iii)",
+                w.cycles, w.max_creep, m.max_linear_medial, m.max_linear_lateral
             ));
             let _ = sh.out.send(Out::Wear(Box::new(w), stamp));
         }
