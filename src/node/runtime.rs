@@ -575,6 +575,11 @@ pub fn grid_next(t: f64, rate: f64) -> f64 {
     ((t * rate + 1e-6).floor() + 1.0) / rate
 }
 
+/// The last instant at or before `t` [s] of the grid `k / rate`.
+pub fn grid_last(t: f64, rate: f64) -> f64 {
+    (t * rate + 1e-6).floor() / rate
+}
+
 /// Where the physics' next increment from `t` ends [s]: at the next pose or pressure
 /// instant, at `target` (the newest input; never beyond), or after [`MAX_INCREMENT`],
 /// whichever comes first.
@@ -662,13 +667,23 @@ fn physics_thread(
                 state = RunState::WaitingForInputs;
                 (None, true)
             }
+            // Following the clock rather than the inputs, the physics advances to the
+            // last publishing instant before `now`, not to `now` itself: chasing a
+            // clock that moves on while it computes would make increments as short as
+            // their own computation (each an "overrun"), and nothing is published
+            // between the instants anyway.
             (Some(now), Some(k)) => {
+                let last_instant = grid_last(now, params.publish_rate.max(params.pressure_rate));
                 if now - k > params.input_timeout {
                     state = RunState::Holding;
-                    (Some(now), false)
+                    (Some(last_instant), false)
                 } else {
                     state = RunState::Running;
-                    (Some(k.min(now)), k < now)
+                    if k < now {
+                        (Some(k), true)
+                    } else {
+                        (Some(last_instant), false)
+                    }
                 }
             }
         };
@@ -1557,4 +1572,36 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         compute_time: pr.compute,
         physics: pr.stats,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_instants_bracket_a_time() {
+        for &(t, rate) in &[
+            (0.0123, 200.0),
+            (0.01, 200.0),
+            (7.3, 50.0),
+            (1e4 + 0.0049, 200.0),
+        ] {
+            let (last, next) = (grid_last(t, rate), grid_next(t, rate));
+            assert!(last <= t + 1e-9 && t < next, "{t} {rate}: {last} {next}");
+            assert!(
+                (next - last - 1.0 / rate).abs() < 1e-9,
+                "{t} {rate}: {last} {next}"
+            );
+            assert!(((last * rate).round() - last * rate).abs() < 1e-6);
+        }
+        // On a grid instant, the instant itself is the last one.
+        assert_eq!(grid_last(0.01, 200.0), 0.01);
+    }
+
+    #[test]
+    fn increments_stop_at_instants_targets_and_the_maximum() {
+        assert_eq!(increment_end(0.0, 0.005, 0.02, 1.0), 0.005);
+        assert_eq!(increment_end(0.0, 0.005, 0.02, 0.003), 0.003);
+        assert_eq!(increment_end(0.0, 0.05, 0.02, 1.0), MAX_INCREMENT);
+    }
 }
