@@ -183,3 +183,90 @@ fn recovered_files_are_read_by_independent_readers() {
     assert!(record::recover(&text, dir.join("x.mcap")).is_err());
     assert!(record::info(&text).is_err());
 }
+
+/// A file as another writer makes it (rosbag2 writes a `rosbag2` metadata record), with
+/// a data chunk corrupted: the recovered file keeps every metadata record, and the Python
+/// `mcap` reader reads them back as written.
+#[test]
+fn recovery_keeps_metadata_records() {
+    let Some(py) = python() else { return };
+    let dir = scratch("py-recover-metadata");
+    let good = dir.join("foreign.mcap");
+    let meta = [
+        (
+            "origin",
+            vec![("tool", "a foreign writer"), ("units", "SI")],
+        ),
+        (
+            "rosbag2",
+            vec![("serialized_metadata", "rosbag2_bagfile_information: {}")],
+        ),
+    ];
+    let as_record = |(name, pairs): &(&str, Vec<(&str, &str)>)| mcap::records::Metadata {
+        name: name.to_string(),
+        metadata: pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+    };
+    let n = 300u64;
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&good).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .chunk_size(Some(1024))
+            .create(f)
+            .unwrap();
+        let schema = w
+            .add_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+            .unwrap();
+        let ch = w
+            .add_channel(schema, "/knee/flexion_angle", "cdr", &Default::default())
+            .unwrap();
+        w.write_metadata(&as_record(&meta[0])).unwrap();
+        for i in 0..n {
+            let mut cdr = vec![0u8, 1, 0, 0];
+            cdr.extend_from_slice(&(i as f64).to_le_bytes());
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: i as u32,
+                log_time: i * 10_000_000,
+                publish_time: i * 10_000_000,
+            };
+            w.write_to_known_channel(&header, &cdr).unwrap();
+        }
+        w.write_metadata(&as_record(&meta[1])).unwrap();
+        w.finish().unwrap();
+    }
+    let bytes = std::fs::read(&good).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let chunk = &summary.chunk_indexes[summary.chunk_indexes.len() / 2];
+    let mut flipped = bytes.clone();
+    let mid = (chunk.chunk_start_offset + chunk.chunk_length * 2 / 3) as usize;
+    for b in &mut flipped[mid..mid + 8] {
+        *b ^= 0xa5;
+    }
+    let bad = dir.join("flipped.mcap");
+    std::fs::write(&bad, &flipped).unwrap();
+    let fixed = dir.join("flipped.recovered.mcap");
+    let report = record::recover(&bad, &fixed).unwrap();
+    assert_eq!((report.metadata_kept, report.metadata_dropped), (2, 0));
+    assert!(
+        report.messages_kept < n && report.messages_kept > n / 2,
+        "{report:?}"
+    );
+    let out = run(&py, "check_metadata.py", &[&fixed]);
+    let got: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let want: Vec<serde_json::Value> = meta
+        .iter()
+        .map(|(name, pairs)| {
+            let map: serde_json::Map<_, _> = pairs
+                .iter()
+                .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
+                .collect();
+            serde_json::json!([name, map])
+        })
+        .collect();
+    assert_eq!(got["metadata"], serde_json::Value::from(want), "{out}");
+    assert_eq!(got["messages"], report.messages_kept, "{out}");
+}

@@ -12,7 +12,8 @@
 //! Attachments (the per-cycle wear data, [`super::wear_store`]) are top-level records:
 //! every one that is complete and passes its CRC is copied, with its name, media type,
 //! times and bytes, in its place among the messages. One whose CRC fails, or that the
-//! truncation cut, is counted as dropped.
+//! truncation cut, is counted as dropped. Metadata records (rosbag2's `rosbag2` record,
+//! say) are copied the same way, name and key–value pairs.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -60,6 +61,10 @@ pub struct RecoverReport {
     /// truncated end cut (attachments inside a span skipped while resynchronising cannot
     /// be counted).
     pub attachments_dropped: u64,
+    /// Metadata records copied to the output.
+    pub metadata_kept: u64,
+    /// Metadata records that did not decode (counted in `dropped` too).
+    pub metadata_dropped: u64,
     /// Damaged or incomplete parts skipped.
     pub dropped: Vec<Dropped>,
     /// The input ended cleanly (footer and end magic present).
@@ -77,6 +82,12 @@ impl RecoverReport {
             v.push(format!(
                 "kept {} attachments, dropped {}",
                 self.attachments_kept, self.attachments_dropped
+            ));
+        }
+        if self.metadata_kept + self.metadata_dropped > 0 {
+            v.push(format!(
+                "kept {} metadata records, dropped {}",
+                self.metadata_kept, self.metadata_dropped
             ));
         }
         if self.chunks_from_index > 0 {
@@ -146,6 +157,8 @@ enum Item {
     Message(MessageHeader, Vec<u8>),
     /// A complete attachment.
     Attachment(mcap::Attachment<'static>),
+    /// A metadata record.
+    Metadata(mcap::records::Metadata),
 }
 
 type Pending = Vec<Item>;
@@ -296,6 +309,27 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 }
                 last_dropped_chunk = None;
             }
+            op::METADATA => {
+                match mcap::parse_record(rec.opcode, &rec.body) {
+                    Ok(Record::Metadata(m)) => {
+                        messages.push(Item::Metadata(m));
+                        report.metadata_kept += 1;
+                    }
+                    other => {
+                        let why = other
+                            .err()
+                            .map_or("not a metadata record".into(), |e| e.to_string());
+                        report.dropped.push(Dropped {
+                            offset: rec.offset,
+                            bytes: 9 + rec.body.len() as u64,
+                            reason: format!("corrupt metadata ({why})"),
+                            messages: None,
+                        });
+                        report.metadata_dropped += 1;
+                    }
+                }
+                last_dropped_chunk = None;
+            }
             op::SCHEMA | op::CHANNEL | op::MESSAGE => {
                 if let Ok(r) = mcap::parse_record(rec.opcode, &rec.body) {
                     take(r.into_owned(), &mut defs, &mut messages);
@@ -355,6 +389,7 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 report.messages_kept += 1;
             }
             Item::Attachment(a) => out.w.attach(&a).map_err(werr)?,
+            Item::Metadata(m) => out.w.write_metadata(&m).map_err(werr)?,
         }
     }
     out.w.finish().map_err(werr)?;
