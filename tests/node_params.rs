@@ -61,6 +61,9 @@ impl Peer {
         let node = &self.node;
         with_timeout(client.wait_for_service(node), 20)
             .unwrap_or_else(|| panic!("{service}: no server matched within 20 s"));
+        // The other side's match lags this one's: give it time before the first call
+        // (with this, 0 of 28 runs needed a retry; without, 2 of 18 did).
+        std::thread::sleep(Duration::from_millis(300));
         // `wait_for_service` only sees this side of discovery: the server's response
         // writer may not have matched this fresh client's response reader yet, and a
         // reply sent before that is lost (the node has applied the request; the log
