@@ -295,15 +295,9 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                         report.attachments_kept += 1;
                     }
                     other => {
-                        let why = other
-                            .err()
-                            .map_or("not an attachment".into(), |e| e.to_string());
-                        report.dropped.push(Dropped {
-                            offset: rec.offset,
-                            bytes: 9 + rec.body.len() as u64,
-                            reason: format!("corrupt attachment ({why})"),
-                            messages: None,
-                        });
+                        report
+                            .dropped
+                            .push(corrupt(&rec, "attachment", other.err()));
                         report.attachments_dropped += 1;
                     }
                 }
@@ -316,15 +310,7 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                         report.metadata_kept += 1;
                     }
                     other => {
-                        let why = other
-                            .err()
-                            .map_or("not a metadata record".into(), |e| e.to_string());
-                        report.dropped.push(Dropped {
-                            offset: rec.offset,
-                            bytes: 9 + rec.body.len() as u64,
-                            reason: format!("corrupt metadata ({why})"),
-                            messages: None,
-                        });
+                        report.dropped.push(corrupt(&rec, "metadata", other.err()));
                         report.metadata_dropped += 1;
                     }
                 }
@@ -400,6 +386,17 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
         .map_err(|e| Error::io(output, e))?
         .len();
     Ok(report)
+}
+
+/// A top-level record of kind `what` that did not decode (`why`, when the parser said).
+fn corrupt(rec: &scan::RawRecord, what: &str, why: Option<mcap::McapError>) -> Dropped {
+    let why = why.map_or_else(|| "decoded as another kind".into(), |e| e.to_string());
+    Dropped {
+        offset: rec.offset,
+        bytes: 9 + rec.body.len() as u64,
+        reason: format!("corrupt {what} ({why})"),
+        messages: None,
+    }
 }
 
 /// The records of the chunk the summary places at `offset` with `length` bytes, read
