@@ -37,7 +37,9 @@ pub struct NodeArgs {
     /// one .mcap file.
     #[arg(long, requires = "record")]
     pub bag_dir: bool,
-    /// Stop after this many seconds of node-clock time.
+    /// Stop after this many seconds of node-clock time have passed (under use_sim_time,
+    /// /clock time; a /clock that jumps back, as a looping replay's does, does not count
+    /// backwards).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// Publish /clock (rosgraph_msgs/Clock) with the simulation time: the node is the

@@ -135,7 +135,7 @@ pub struct NodeConfig {
     /// messages, counted and logged at close. Closed (summary, index) when the node
     /// stops.
     pub record: Option<Recorder>,
-    /// Stop after this much node-clock time [s].
+    /// Stop after this much node-clock time has passed [s] (summed over /clock jumps back).
     pub duration: Option<f64>,
     /// Publish `/clock` with the simulation time (the node is the time source).
     pub publish_clock: bool,
@@ -1513,16 +1513,36 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
 
     // Wait for the stop flag or the duration; keep use_sim_time as started.
     let sim_time_param = ParameterValue::Boolean(params.use_sim_time);
-    let start_t = clock.t();
+    // The duration is node-clock time that passed: a /clock that jumps back (a looping
+    // replay) restarts the simulation but does not count backwards.
+    let mut elapsed = 0.0;
+    let mut last_t: Option<f64> = None;
+    let mut clock_moved = Instant::now();
+    let mut still_said = false;
     loop {
         if config.stop.load(Ordering::SeqCst) {
             log.info("stop requested");
             break;
         }
-        if let (Some(d), Some(now)) = (config.duration, clock.t()) {
-            if now - start_t.unwrap_or(0.0) >= d {
+        if let Some(now) = clock.t() {
+            if last_t.is_none_or(|l| now != l) {
+                clock_moved = Instant::now();
+                still_said = false;
+            }
+            elapsed += last_t.map_or(0.0, |l| (now - l).max(0.0));
+            last_t = Some(now);
+        }
+        if let Some(d) = config.duration {
+            if elapsed >= d {
                 log.info(&format!("duration of {d} s reached"));
                 break;
+            }
+            if clock.is_sim() && !still_said && clock_moved.elapsed() > Duration::from_secs(5) {
+                log.warn(&format!(
+                    "/clock has not advanced for 5 s ({elapsed:.3} s of the {d} s duration \
+                     passed): the node waits for it"
+                ));
+                still_said = true;
             }
         }
         if node.get_parameter("use_sim_time").as_ref() != Some(&sim_time_param) {
