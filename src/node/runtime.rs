@@ -1043,10 +1043,18 @@ impl InputSide {
             return true;
         };
         let r = self.inputs.lock().check_stamp(t, now);
-        if r.is_ok() {
-            return true;
+        match r {
+            Ok(false) => return true,
+            Ok(true) => {
+                self.log.info(&format!(
+                    "{topic}: a sample at {t:.3} s with the held inputs ahead of the clock \
+                     ({now:.3} s): the clock went back; held inputs cleared"
+                ));
+                return true;
+            }
+            Err(_) => {}
         }
-        self.outcome(r, topic, || {
+        self.outcome(r.map(|_| ()), topic, || {
             let clock = if self.clock.is_sim() {
                 "/clock"
             } else {
