@@ -7,6 +7,7 @@ use std::sync::Arc;
 use anyhow::Context as _;
 use clap::Args;
 use knee_sim::gait::GaitOptions;
+use knee_sim::node::input::Rejection;
 use knee_sim::node::physics::NodePhysics;
 use knee_sim::node::ros_args::{self, RosArgs};
 use knee_sim::node::runtime::topics;
@@ -168,13 +169,26 @@ impl NodeArgs {
             }
             Err(e) => return Err(e).context("knee_sim node"),
         };
+        let dropped: Vec<String> = Rejection::ALL
+            .iter()
+            .filter_map(|&r| {
+                let n = summary.inputs.dropped(r);
+                (n > 0).then(|| format!("{n} {}", r.key().trim_start_matches("dropped_")))
+            })
+            .collect();
         eprintln!(
-            "knee_sim node: {:.3} s simulated in {:.3} s ({:.3}x real time), {} divergences, {} overruns",
-            summary.sim_time,
+            "knee_sim node: {:.3} s simulated in {:.3} s ({:.3}x real time), {} divergences, {} overruns, {} inputs dropped{}",
+            summary.simulated,
             summary.wall_time,
-            summary.sim_time / summary.wall_time.max(1e-9),
+            summary.simulated / summary.wall_time.max(1e-9),
             summary.divergences,
-            summary.overruns
+            summary.overruns,
+            summary.inputs.dropped_total(),
+            if dropped.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", dropped.join(", "))
+            }
         );
         Ok(())
     }

@@ -176,6 +176,9 @@ impl NodeConfig {
 pub struct RunSummary {
     /// Simulation time reached [s].
     pub sim_time: f64,
+    /// Simulation time integrated [s]: `sim_time` less the start, summed over restarts
+    /// (a /clock jump back, a divergence).
+    pub simulated: f64,
     /// Wall time of the run [s].
     pub wall_time: f64,
     /// Messages published per topic.
@@ -544,6 +547,7 @@ struct PhysicsShared {
 
 struct PhysicsResult {
     t: f64,
+    simulated: f64,
     divergences: u64,
     overruns: u64,
     compute: f64,
@@ -599,6 +603,7 @@ fn physics_thread(
     let mut last_divergence: Option<(Instant, String)> = None;
     let mut overruns = 0u64;
     let mut cycles_completed = 0u64;
+    let mut simulated = 0.0;
     let mut overruns_at_diag = 0u64;
     let mut compute = Duration::ZERO;
     let mut coarsened: Vec<String> = Vec::new();
@@ -943,7 +948,9 @@ fn physics_thread(
             diag_at = Instant::now() - Duration::from_secs(2);
             continue;
         }
+        let t_before = t;
         t = physics.time().max(t_evt);
+        simulated += t - t_before;
         let pose_due = t >= next_pose - 1e-9;
         let press_due = t >= next_press - 1e-9;
         if pose_due || press_due {
@@ -978,6 +985,7 @@ fn physics_thread(
     }
     PhysicsResult {
         t,
+        simulated,
         divergences,
         overruns,
         compute: compute.as_secs_f64(),
@@ -1592,6 +1600,7 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     let _ = spin_thread.join();
     Ok(RunSummary {
         sim_time: pr.t,
+        simulated: pr.simulated,
         wall_time: wall0.elapsed().as_secs_f64(),
         published,
         inputs: counters,
