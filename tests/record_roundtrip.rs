@@ -226,3 +226,73 @@ fn replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A looping replay's /clock jumps back at every pass. `--duration` is node-clock time
+/// that passed, so the node stops on its own in the second pass (it used to wait
+/// forever: the clock never got `duration` past its start again), and the inputs of the
+/// new pass are taken, not dropped as older than those of the pass before.
+#[test]
+fn a_looping_replay_restarts_the_node_and_its_duration_still_ends_it() {
+    if !netns::test_guard("a_looping_replay_restarts_the_node_and_its_duration_still_ends_it") {
+        return;
+    }
+    const LOOP_DOMAIN: &str = "68";
+    // The bundled bag is 5.5 s long; at rate 2, 7 s of bag time take 3.5 s of wall time.
+    let mut node = knee_sim()
+        .env("ROS_DOMAIN_ID", LOOP_DOMAIN)
+        .args(["node", "--duration", "7"])
+        .args(["--ros-args", "-p", "use_sim_time:=true"])
+        .args(["-p", "contact.mesh_size:=0.001", "--"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node");
+    let node_lines = stderr_lines(&mut node);
+    let replay = knee_sim()
+        .env("ROS_DOMAIN_ID", LOOP_DOMAIN)
+        .args([
+            "replay",
+            "bags/walking.mcap",
+            "--clock",
+            "--loop",
+            "--rate",
+            "2",
+        ])
+        .args(["--wait-for-subscribers", "20"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim replay");
+    let (ok, log) = finish(node, node_lines, Duration::from_secs(90));
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(replay.id() as i32, libc::SIGINT) };
+    let mut replay = replay;
+    let _ = replay.wait();
+    assert!(ok, "knee_sim node failed or did not stop:\n{log}");
+    assert!(log.contains("duration of 7 s reached"), "{log}");
+    assert!(log.contains("/clock jumped back"), "{log}");
+    // The summary: about 7 s integrated over both passes; at most a few samples lost at the
+    // seam (a sample of the new pass handled before the jump of /clock is older than
+    // the newest of the old pass), not the ~100 per second of a pass.
+    let summary = log
+        .lines()
+        .find(|l| l.starts_with("knee_sim node:"))
+        .unwrap_or_else(|| panic!("no summary line:\n{log}"));
+    let simulated: f64 = summary
+        .trim_start_matches("knee_sim node: ")
+        .split(' ')
+        .next()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    // More than the first pass's 5.5 s (the physics may lag the clock a little at
+    // the stop), never more than the duration.
+    assert!((5.6..7.2).contains(&simulated), "{summary}");
+    let dropped: u64 = summary
+        .split(", ")
+        .find(|p| p.contains(" inputs dropped"))
+        .and_then(|p| p.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(dropped <= 6, "{dropped} inputs dropped: {summary}\n{log}");
+    println!("{summary}");
+}
