@@ -100,6 +100,13 @@ impl ReplayArgs {
                 );
             }
         }
+        if !s.unacknowledged.is_empty() {
+            eprintln!(
+                "knee_sim replay: the last messages on {} were not acknowledged by every \
+                 subscriber within 5 s; they may have missed them",
+                s.unacknowledged.join(", ")
+            );
+        }
         let total: u64 = s.published.values().sum();
         eprintln!(
             "knee_sim replay: {total} messages on {} topics, {} passes, {} /clock, {} skipped",

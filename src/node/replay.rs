@@ -103,6 +103,9 @@ pub struct ReplaySummary {
     pub unsubscribed: Vec<String>,
     /// How long the wait for subscribers took [s].
     pub waited: f64,
+    /// Topics whose reliable subscribers had not all acknowledged the last messages when
+    /// the replay ended (5 s after the last message): those may have missed them.
+    pub unacknowledged: Vec<String>,
 }
 
 /// A message body already in CDR.
@@ -395,10 +398,13 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
     let ack_deadline = Instant::now() + ACK_WAIT;
     for w in writers.values() {
         let left = ack_deadline.saturating_duration_since(Instant::now());
-        let _ = w.le.wait_for_acknowledgments(left);
+        let mut acked = matches!(w.le.wait_for_acknowledgments(left), Ok(true));
         if let Some(be) = &w.be {
             let left = ack_deadline.saturating_duration_since(Instant::now());
-            let _ = be.wait_for_acknowledgments(left);
+            acked &= matches!(be.wait_for_acknowledgments(left), Ok(true));
+        }
+        if !acked {
+            summary.unacknowledged.push(w.name.clone());
         }
     }
     drop(writers);
