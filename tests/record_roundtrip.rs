@@ -161,7 +161,7 @@ fn replayed_gait_is_recorded_by_the_node_with_counts_and_stamps_preserved() {
     assert_eq!(
         rec_set,
         bag_set,
-        "load stamps: missing {:?}, extra {:?}\n{node_log}",
+        "load stamps: missing {:?}, extra {:?}\n{node_log}\nreplay:\n{replay_log}",
         bag_set.difference(&rec_set).collect::<Vec<_>>(),
         rec_set.difference(&bag_set).collect::<Vec<_>>()
     );
