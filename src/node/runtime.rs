@@ -1535,6 +1535,9 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     let mut last_t: Option<f64> = None;
     let mut clock_moved = Instant::now();
     let mut still_said = false;
+    let mut inputs_said = false;
+    // How long the node waits for /clock or its first inputs before it says so.
+    const SILENCE: Duration = Duration::from_secs(5);
     loop {
         if config.stop.load(Ordering::SeqCst) {
             log.info("stop requested");
@@ -1553,12 +1556,41 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
                 log.info(&format!("duration of {d} s reached"));
                 break;
             }
-            if clock.is_sim() && !still_said && clock_moved.elapsed() > Duration::from_secs(5) {
+        }
+        if clock.is_sim() && !still_said && clock_moved.elapsed() > SILENCE {
+            let what = if last_t.is_none() {
+                "no /clock yet".to_string()
+            } else {
+                "/clock has stood still".to_string()
+            };
+            let of_duration = config.duration.map_or(String::new(), |d| {
+                format!(" ({elapsed:.3} s of the {d} s duration passed)")
+            });
+            log.warn(&format!(
+                "{what} for {} s{of_duration}: under use_sim_time the simulation follows \
+                 /clock (`knee_sim replay --clock`, `ros2 bag play --clock`)",
+                SILENCE.as_secs()
+            ));
+            still_said = true;
+        }
+        if !inputs_said && wall0.elapsed() > SILENCE {
+            inputs_said = true;
+            let c = inputs.lock().counters();
+            let missing: Vec<&str> = [
+                (c.flexion_accepted, flexion_topic.as_str()),
+                (c.load_accepted, load_topic.as_str()),
+            ]
+            .iter()
+            .filter(|(n, _)| *n == 0)
+            .map(|(_, topic)| *topic)
+            .collect();
+            if !missing.is_empty() {
                 log.warn(&format!(
-                    "/clock has not advanced for 5 s ({elapsed:.3} s of the {d} s duration \
-                     passed): the node waits for it"
+                    "no valid sample on {} after {} s: the simulation starts when both \
+                     inputs have one (publish them, replay a bag, or run with --gait BAG)",
+                    missing.join(" or "),
+                    SILENCE.as_secs()
                 ));
-                still_said = true;
             }
         }
         if node.get_parameter("use_sim_time").as_ref() != Some(&sim_time_param) {
