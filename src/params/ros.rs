@@ -143,7 +143,7 @@ pub fn entries_from_yaml(text: &str, origin: &Path, node: &str) -> Result<Vec<En
     if !matched {
         let names: Vec<String> = top.keys().map(scalar_text).collect();
         return Err(file_err(format!(
-            "no section for node `{node}` (found {}); a ROS 2 params file starts with `{node}:` then `ros__parameters:`",
+            "no section for node `{node}` (found {}); a ROS 2 params file starts with `{node}:` (or `/**:` for any node name) then `ros__parameters:`",
             names.join(", ")
         )));
     }
