@@ -9,6 +9,8 @@ Runs `knee_sim node --ros-args --params-file F -r __node:=N -r __ns:=NS -r FROM:
 as a process (the node is a plain executable, not an ament package). The binary is
 `knee_sim` on PATH unless the launch argument `knee_sim` names it. DDS stays on
 127.0.0.1 unless the params say localhost_only: false; ROS_DOMAIN_ID is passed through.
+A params file applies by node name: with node_name:=X its section must be `X:` or `/**:`
+(the bundled files under params/ name `knee_sim`).
 """
 
 from launch import LaunchDescription

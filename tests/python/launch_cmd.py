@@ -1,0 +1,32 @@
+"""Evaluate launch_scripts/knee_sim.launch.py with launch arguments NAME:=VALUE (as
+`ros2 launch FILE NAME:=VALUE` takes them) and print the command line it runs, as JSON.
+
+usage: launch_cmd.py LAUNCH_FILE [NAME:=VALUE ...]   (PYTHONPATH must hold fake_launch)
+"""
+
+import importlib.util
+import json
+import sys
+
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+
+spec = importlib.util.spec_from_file_location("knee_sim_launch", sys.argv[1])
+mod = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(mod)
+desc = mod.generate_launch_description()
+
+declared = {e.name: e.default_value for e in desc.entities if isinstance(e, DeclareLaunchArgument)}
+for arg in sys.argv[2:]:
+    name, value = arg.split(":=", 1)
+    if name not in declared:
+        sys.exit(f"launch argument {name} is not declared (declared: {sorted(declared)})")
+    declared[name] = value
+
+
+class Context:
+    launch_configurations = declared
+
+
+procs = [p for e in desc.entities if isinstance(e, OpaqueFunction) for p in e.function(Context())]
+assert len(procs) == 1 and isinstance(procs[0], ExecuteProcess), procs
+print(json.dumps(procs[0].cmd))
