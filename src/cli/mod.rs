@@ -74,7 +74,7 @@ pub enum Command {
     /// Run the ROS 2 node: subscribe to flexion and load, step the dynamics in real time,
     /// publish pose, contact, friction and wear.
     #[command(
-        after_help = "Example:\n  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10\n  knee_sim node --ros-args -p publish_rate:=100 -r __ns:=/left --\n\nDDS traffic stays on 127.0.0.1 (localhost_only, default true); ROS_DOMAIN_ID selects the domain."
+        after_help = "Example:\n  knee_sim node --gait bags/walking.mcap --record out.mcap --duration 10\n  knee_sim node --ros-args -p publish_rate:=100 -r __ns:=/left --\n  knee_sim node --ros-args -p use_sim_time:=true --\n    fed from a bag on its time: knee_sim replay BAG --clock --wait-for-subscribers\n\nDDS traffic stays on 127.0.0.1 (localhost_only, default true); ROS_DOMAIN_ID selects the domain."
     )]
     Node(node::NodeArgs),
     /// Run the physics offline, as fast as the machine allows.
