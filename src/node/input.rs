@@ -39,13 +39,21 @@ pub const HISTORY: f64 = 2.0;
 /// late or early: typically the stamps of a bag replayed without `/clock` into a node on
 /// wall time (`use_sim_time: false`), or a publisher whose clock is not the node's.
 pub const OFF_CLOCK: f64 = 60.0;
-/// Held samples more than this ahead of the node's clock [s], with a new sample this much
-/// older than them, mean the clock went back (a looping replay's `/clock`): the held
-/// samples belong to the time before and are cleared. The physics clears the inputs too
-/// when it sees the jump, but a sample of the old pass that the input side handles after
-/// that would otherwise hold the buffer ahead, and every sample of the new pass would be
-/// "older than the newest".
+/// An input's held samples more than this ahead of the node's clock [s], with a new
+/// sample of that input this much older than them, mean the clock went back (a looping
+/// replay's `/clock`): the input's held samples belong to the time before and are
+/// cleared. The physics clears the inputs too when it sees the jump, but a sample of the
+/// old pass that the input side handles after that would otherwise hold the input ahead,
+/// and every sample of the new pass would be "older than the newest". Per input, so that
+/// one input stamped steadily ahead of the clock never clears the other.
 pub const REWIND: f64 = 1.0;
+
+/// Which input a sample belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which {
+    Flexion,
+    Load,
+}
 /// Samples kept per input at most.
 pub const MAX_SAMPLES: usize = 4096;
 /// Samples before the start of an increment that a window includes: the interval the
@@ -166,21 +174,26 @@ impl InputBuffer {
 
     /// Check a sample's stamp `t` against the node's clock `now` (both simulation time
     /// [s]) before it is pushed: more than [`OFF_CLOCK`] apart, it is counted and
-    /// rejected ([`Rejection::OffClock`]). If the held samples are from before a jump of
-    /// the clock back ([`REWIND`]), they are cleared first: `Ok(true)`.
-    pub fn check_stamp(&mut self, t: f64, now: f64) -> Result<bool, Rejection> {
+    /// rejected ([`Rejection::OffClock`]). If the held samples of input `which` are from
+    /// before a jump of the clock back ([`REWIND`]), they are cleared first: `Ok(true)`.
+    pub fn check_stamp(&mut self, which: Which, t: f64, now: f64) -> Result<bool, Rejection> {
         if (t - now).abs() > OFF_CLOCK {
             return Err(self.count(Rejection::OffClock));
         }
-        let newest = match (self.newest_flexion(), self.newest_load()) {
-            (Some(a), Some(b)) => a.max(b),
-            (a, b) => a.or(b).unwrap_or(f64::NEG_INFINITY),
+        let newest = match which {
+            Which::Flexion => self.newest_flexion(),
+            Which::Load => self.newest_load(),
         };
-        if newest > now + REWIND && t < newest - REWIND {
-            self.clear();
-            return Ok(true);
+        match newest {
+            Some(n) if n > now + REWIND && t < n - REWIND => {
+                match which {
+                    Which::Flexion => self.flexion.clear(),
+                    Which::Load => self.load.clear(),
+                }
+                Ok(true)
+            }
+            _ => Ok(false),
         }
-        Ok(false)
     }
 
     /// Add a flexion sample: stamp `t` [s], angle [rad].
@@ -657,27 +670,45 @@ mod tests {
         let f = Vector3::new(0.0, -500.0, 0.0);
         for i in 0..=549 {
             let t = i as f64 * 0.01;
-            assert_eq!(b.check_stamp(t, t), Ok(false));
+            assert_eq!(b.check_stamp(Which::Flexion, t, t), Ok(false));
             b.push_flexion(t, 0.2).unwrap();
+            assert_eq!(b.check_stamp(Which::Load, t, t), Ok(false));
             b.push_load(t, f, z).unwrap();
         }
         // Late samples, clock jitter and a small lag are not a jump.
-        assert_eq!(b.check_stamp(5.3, 5.49), Ok(false));
-        assert_eq!(b.check_stamp(5.49, 5.0), Ok(false));
+        assert_eq!(b.check_stamp(Which::Load, 5.3, 5.49), Ok(false));
+        assert_eq!(b.check_stamp(Which::Load, 5.49, 5.0), Ok(false));
         // The clock went back to 0 (the physics cleared the inputs), then the input side
-        // handled one more sample of the old pass: it is held, and the new pass's samples
+        // handled one more load of the old pass: it is held, and the new pass's loads
         // would all be older than it ...
         b.clear();
-        assert_eq!(b.check_stamp(5.495, 0.0), Ok(false));
+        assert_eq!(b.check_stamp(Which::Load, 5.495, 0.0), Ok(false));
         b.push_load(5.495, f, z).unwrap();
+        assert_eq!(b.check_stamp(Which::Flexion, 0.01, 0.01), Ok(false));
+        b.push_flexion(0.01, 0.2).unwrap();
         assert_eq!(b.push_load(0.01, f, z), Err(Rejection::Stale));
-        // ... unless the check sees that the held sample is ahead of the clock and the new
+        // ... unless the check sees that the held load is ahead of the clock and the new
         // one far before it: the held one is cleared, the new pass goes on.
-        assert_eq!(b.check_stamp(0.02, 0.02), Ok(true));
+        assert_eq!(b.check_stamp(Which::Load, 0.02, 0.02), Ok(true));
         assert_eq!(b.newest_load(), None);
-        b.push_flexion(0.02, 0.2).unwrap();
+        assert_eq!(b.newest_flexion(), Some(0.01), "the other input is kept");
         b.push_load(0.02, f, z).unwrap();
-        assert_eq!(b.known_until(), Some(0.02));
+        assert_eq!(b.known_until(), Some(0.01));
+    }
+
+    #[test]
+    fn an_input_stamped_steadily_ahead_of_the_clock_clears_nothing() {
+        let mut b = InputBuffer::new();
+        let (z, f) = (Vector3::zeros(), Vector3::new(0.0, -500.0, 0.0));
+        for i in 0..300 {
+            let now = i as f64 * 0.01;
+            // loads stamped 1.5 s ahead of the clock, flexion on it
+            assert_eq!(b.check_stamp(Which::Load, now + 1.5, now), Ok(false));
+            b.push_load(now + 1.5, f, z).unwrap();
+            assert_eq!(b.check_stamp(Which::Flexion, now, now), Ok(false));
+            b.push_flexion(now, 0.2).unwrap();
+        }
+        assert_eq!(b.known_until(), Some(2.99));
     }
 
     #[test]
@@ -706,10 +737,11 @@ mod tests {
         assert_eq!(b.known_until(), Some(0.1));
         // A bag's 1970 stamp seen by a node on wall time, and one a minute ahead.
         let now = 1.8e9;
-        assert_eq!(b.check_stamp(5.0 - now, 0.1), Err(Rejection::OffClock));
-        assert_eq!(b.check_stamp(0.1 + 60.5, 0.1), Err(Rejection::OffClock));
-        assert_eq!(b.check_stamp(0.1 - 59.5, 0.1), Ok(false));
-        assert_eq!(b.check_stamp(0.1 + 59.5, 0.1), Ok(false));
+        let w = Which::Load;
+        assert_eq!(b.check_stamp(w, 5.0 - now, 0.1), Err(Rejection::OffClock));
+        assert_eq!(b.check_stamp(w, 0.1 + 60.5, 0.1), Err(Rejection::OffClock));
+        assert_eq!(b.check_stamp(w, 0.1 - 59.5, 0.1), Ok(false));
+        assert_eq!(b.check_stamp(Which::Flexion, 0.1 + 59.5, 0.1), Ok(false));
         let c = b.counters();
         assert_eq!((c.flexion_accepted, c.load_accepted), (1, 1));
         assert_eq!(c.dropped(Rejection::NotFinite), 2);

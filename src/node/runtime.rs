@@ -35,7 +35,7 @@ use serde_yaml_ng::Value;
 
 use super::clock::NodeClock;
 use super::gait_feed::GaitFeed;
-use super::input::{InputBuffer, InputCounters, Rejection};
+use super::input::{InputBuffer, InputCounters, Rejection, Which};
 use super::netns;
 use super::outputs;
 use super::physics::{NodePhysics, Snapshot, WearSnapshot};
@@ -1034,7 +1034,7 @@ impl InputSide {
         if let Some(r) = &self.recording {
             r.rec.write(&r.flexion, receive_ns, ns, msg);
         }
-        if !self.on_the_clock(&self.flexion_topic, t, ns) {
+        if !self.on_the_clock(Which::Flexion, t, ns) {
             return;
         }
         let r = self.inputs.lock().push_flexion(t, msg.data);
@@ -1046,17 +1046,21 @@ impl InputSide {
     /// Whether a sample stamped `ns` (simulation time `t`) is on the node's time base;
     /// if not ([`super::input::OFF_CLOCK`]), it is counted and dropped, and the log says
     /// what the two clocks read and the likely cause.
-    fn on_the_clock(&self, topic: &str, t: f64, ns: i64) -> bool {
+    fn on_the_clock(&self, which: Which, t: f64, ns: i64) -> bool {
         let (Some(now), Some(now_ns)) = (self.clock.t(), self.clock.now_ns()) else {
             return true;
         };
-        let r = self.inputs.lock().check_stamp(t, now);
+        let topic = match which {
+            Which::Flexion => &self.flexion_topic,
+            Which::Load => &self.load_topic,
+        };
+        let r = self.inputs.lock().check_stamp(which, t, now);
         match r {
             Ok(false) => return true,
             Ok(true) => {
                 self.log.info(&format!(
-                    "{topic}: a sample at {t:.3} s with the held inputs ahead of the clock \
-                     ({now:.3} s): the clock went back; held inputs cleared"
+                    "{topic}: a sample at {t:.3} s with the held ones ahead of the clock \
+                     ({now:.3} s): the clock went back; held samples cleared"
                 ));
                 return true;
             }
@@ -1120,7 +1124,7 @@ impl InputSide {
         if let Some(r) = &self.recording {
             r.rec.write(&r.load, receive_ns, publish_ns, msg);
         }
-        if !self.on_the_clock(&self.load_topic, t, stamp_ns) {
+        if !self.on_the_clock(Which::Load, t, stamp_ns) {
             return;
         }
         let f = msg.wrench.force;
