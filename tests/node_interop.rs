@@ -66,3 +66,32 @@ fn cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled() {
         summary.divergences + 1
     );
 }
+
+/// The parameter services, called by a client on a third-party DDS (Cyclone's Python
+/// binding) in the request framing of ROS 2's default RMW (tests/python/node_param_peer.py).
+#[test]
+fn cyclone_client_lists_gets_and_sets_parameters() {
+    if !netns::test_guard("cyclone_client_lists_gets_and_sets_parameters") {
+        return;
+    }
+    let Some(py) = python_with("cyclonedds") else {
+        return;
+    };
+    let node = RunningNode::start(config(70, &[]), MockPhysics::new());
+    let (ok, out) = run_python(
+        &py,
+        "node_param_peer.py",
+        &["70", "knee_sim"],
+        Duration::from_secs(60),
+    );
+    let log = node.log.clone();
+    node.finish();
+    println!("{out}");
+    assert!(ok, "Cyclone parameter client reported failures:\n{out}");
+    // The refused change never reached the physics.
+    let applied = &log.lock().unwrap().parameters;
+    assert!(
+        !applied.iter().any(|(n, _)| n == "contact.mesh_size"),
+        "{applied:?}"
+    );
+}
