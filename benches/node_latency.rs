@@ -269,10 +269,10 @@ fn run(kind: &str, domain: u16, secs: f64) {
     println!(
         "  real-time factor {:.4} over the measured window, {:.4} over the run ({:.2} s simulated in {:.2} s); physics compute capacity {:.2}x real time",
         window_rtf,
-        summary.sim_time / summary.wall_time,
-        summary.sim_time,
+        summary.simulated / summary.wall_time,
+        summary.simulated,
         summary.wall_time,
-        summary.sim_time / summary.compute_time.max(1e-12)
+        summary.simulated / summary.compute_time.max(1e-12)
     );
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
     for cpu in [0usize, 1] {
@@ -299,7 +299,7 @@ fn run(kind: &str, domain: u16, secs: f64) {
         summary.physics.accepted_steps,
         summary.physics.rejected_steps,
         (summary.physics.accepted_steps + summary.physics.rejected_steps) as f64
-            / summary.sim_time.max(1e-9)
+            / summary.simulated.max(1e-9)
     );
 }
 
