@@ -11,7 +11,7 @@ one "gait cycle" per second of simulation time.
 
 Scenarios: `main` (every output, rates, load step), `faults` (bad inputs, divergence,
 input timeout). Exit status 0 when every check passes; the failures are printed.
-Runs only inside a loopback-only network namespace (the Rust test guarantees it).
+Runs only inside a loopback-only network namespace: it checks first (loopback_only.py).
 """
 
 import json
@@ -19,6 +19,7 @@ import math
 import sys
 import time
 
+import loopback_only  # noqa: F401  (first: refuses outside a loopback-only namespace)
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter

@@ -11,6 +11,7 @@ import sys
 import time
 from dataclasses import dataclass
 
+import loopback_only  # noqa: F401  (first: refuses outside a loopback-only namespace)
 import cyclonedds.idl.types as t
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
