@@ -13,100 +13,22 @@ usage: node_param_peer.py DOMAIN NODE_NAME
 import json
 import sys
 import time
-from dataclasses import dataclass, field
 
-import cyclonedds.idl.types as t
-from cyclonedds.core import Policy, Qos
+import loopback_only  # noqa: F401  (first: refuses outside a loopback-only namespace)
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
+
+from node_peer import RELIABLE as QOS
+from node_types import (
+    DOUBLE, NOT_SET, STRING, GetReq, GetResp, ListReq, ListResp, Parameter,
+    ParameterValue, SetReq, SetResp,
+)
 
 domain, node = int(sys.argv[1]), sys.argv[2]
 
 
-def srv(name):
-    return f"rcl_interfaces::srv::dds_::{name}_"
-
-
-def msg(name):
-    return f"rcl_interfaces::msg::dds_::{name}_"
-
-
-# rcl_interfaces/msg/ParameterType
-NOT_SET, BOOL, INTEGER, DOUBLE, STRING = 0, 1, 2, 3, 4
-
-
-@dataclass
-class ParameterValue(IdlStruct, typename=msg("ParameterValue")):
-    type: t.uint8 = 0
-    bool_value: bool = False
-    integer_value: t.int64 = 0
-    double_value: t.float64 = 0.0
-    string_value: str = ""
-    byte_array_value: t.sequence[t.uint8] = field(default_factory=list)
-    bool_array_value: t.sequence[bool] = field(default_factory=list)
-    integer_array_value: t.sequence[t.int64] = field(default_factory=list)
-    double_array_value: t.sequence[t.float64] = field(default_factory=list)
-    string_array_value: t.sequence[str] = field(default_factory=list)
-
-
-@dataclass
-class Parameter(IdlStruct, typename=msg("Parameter")):
-    name: str = ""
-    value: ParameterValue = field(default_factory=ParameterValue)
-
-
-@dataclass
-class ListParametersResult(IdlStruct, typename=msg("ListParametersResult")):
-    names: t.sequence[str] = field(default_factory=list)
-    prefixes: t.sequence[str] = field(default_factory=list)
-
-
-@dataclass
-class SetParametersResult(IdlStruct, typename=msg("SetParametersResult")):
-    successful: bool = False
-    reason: str = ""
-
-
-@dataclass
-class ListReq(IdlStruct, typename=srv("ListParameters_Request")):
-    prefixes: t.sequence[str] = field(default_factory=list)
-    depth: t.uint64 = 0
-
-
-@dataclass
-class ListResp(IdlStruct, typename=srv("ListParameters_Response")):
-    result: ListParametersResult = field(default_factory=ListParametersResult)
-
-
-@dataclass
-class GetReq(IdlStruct, typename=srv("GetParameters_Request")):
-    names: t.sequence[str] = field(default_factory=list)
-
-
-@dataclass
-class GetResp(IdlStruct, typename=srv("GetParameters_Response")):
-    values: t.sequence[ParameterValue] = field(default_factory=list)
-
-
-@dataclass
-class SetReq(IdlStruct, typename=srv("SetParameters_Request")):
-    parameters: t.sequence[Parameter] = field(default_factory=list)
-
-
-@dataclass
-class SetResp(IdlStruct, typename=srv("SetParameters_Response")):
-    results: t.sequence[SetParametersResult] = field(default_factory=list)
-
-
-QOS = Qos(
-    Policy.Reliability.Reliable(duration(milliseconds=100)),
-    Policy.Durability.Volatile,
-    Policy.History.KeepLast(10),
-)
 dp = DomainParticipant(domain)
 services = {}
 for name, req, resp in [

@@ -2,7 +2,7 @@
 interface definitions (std_msgs, geometry_msgs, sensor_msgs, tf2_msgs,
 diagnostic_msgs, rosgraph_msgs, rcl_interfaces, visualization_msgs (Jazzy)) and from
 msg/msg/*.msg of knee_sim_msgs. The DDS type names follow the ROS 2 convention
-`pkg::msg::dds_::Name_`; a wrong name never matches, so receiving anything at all is
+`pkg::msg::dds_::Name_` (services: `pkg::srv::dds_::Name_Request_` / `_Response_`); a wrong name never matches, so receiving anything at all is
 a check of the type. Topic names go on the wire as `rt/<name>`.
 """
 
@@ -260,6 +260,83 @@ class WearState(IdlStruct, typename=_n("knee_sim_msgs", "WearState")):
     method_i: WearEstimate = field(default_factory=WearEstimate)
     method_ii: WearEstimate = field(default_factory=WearEstimate)
     method_iii: WearEstimate = field(default_factory=WearEstimate)
+
+
+# rcl_interfaces parameter services (node_param_peer.py)
+
+def srv(name):
+    return f"rcl_interfaces::srv::dds_::{name}_"
+
+
+def msg(name):
+    return _n("rcl_interfaces", name)
+
+
+# rcl_interfaces/msg/ParameterType
+NOT_SET, BOOL, INTEGER, DOUBLE, STRING = 0, 1, 2, 3, 4
+
+
+@dataclass
+class ParameterValue(IdlStruct, typename=msg("ParameterValue")):
+    type: t.uint8 = 0
+    bool_value: bool = False
+    integer_value: t.int64 = 0
+    double_value: t.float64 = 0.0
+    string_value: str = ""
+    byte_array_value: t.sequence[t.uint8] = field(default_factory=list)
+    bool_array_value: t.sequence[bool] = field(default_factory=list)
+    integer_array_value: t.sequence[t.int64] = field(default_factory=list)
+    double_array_value: t.sequence[t.float64] = field(default_factory=list)
+    string_array_value: t.sequence[str] = field(default_factory=list)
+
+
+@dataclass
+class Parameter(IdlStruct, typename=msg("Parameter")):
+    name: str = ""
+    value: ParameterValue = field(default_factory=ParameterValue)
+
+
+@dataclass
+class ListParametersResult(IdlStruct, typename=msg("ListParametersResult")):
+    names: t.sequence[str] = field(default_factory=list)
+    prefixes: t.sequence[str] = field(default_factory=list)
+
+
+@dataclass
+class SetParametersResult(IdlStruct, typename=msg("SetParametersResult")):
+    successful: bool = False
+    reason: str = ""
+
+
+@dataclass
+class ListReq(IdlStruct, typename=srv("ListParameters_Request")):
+    prefixes: t.sequence[str] = field(default_factory=list)
+    depth: t.uint64 = 0
+
+
+@dataclass
+class ListResp(IdlStruct, typename=srv("ListParameters_Response")):
+    result: ListParametersResult = field(default_factory=ListParametersResult)
+
+
+@dataclass
+class GetReq(IdlStruct, typename=srv("GetParameters_Request")):
+    names: t.sequence[str] = field(default_factory=list)
+
+
+@dataclass
+class GetResp(IdlStruct, typename=srv("GetParameters_Response")):
+    values: t.sequence[ParameterValue] = field(default_factory=list)
+
+
+@dataclass
+class SetReq(IdlStruct, typename=srv("SetParameters_Request")):
+    parameters: t.sequence[Parameter] = field(default_factory=list)
+
+
+@dataclass
+class SetResp(IdlStruct, typename=srv("SetParameters_Response")):
+    results: t.sequence[SetParametersResult] = field(default_factory=list)
 
 
 def stamp_s(h):
