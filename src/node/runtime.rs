@@ -1563,9 +1563,9 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         }
         if clock.is_sim() && !still_said && clock_moved.elapsed() > SILENCE {
             let what = if last_t.is_none() {
-                "no /clock yet".to_string()
+                "no /clock yet"
             } else {
-                "/clock has stood still".to_string()
+                "/clock has stood still"
             };
             let of_duration = config.duration.map_or(String::new(), |d| {
                 format!(" ({elapsed:.3} s of the {d} s duration passed)")
