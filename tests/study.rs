@@ -42,7 +42,8 @@ const F_VIB: f64 = 12_000.0;
 /// (0, 1000·(1 + phase) + 1e5·h, 0) N at z = −0.02 m, lateral (0, 500, 0) N at
 /// z = +0.02 m. Trajectory: an ellipse whose Z amplitude grows with μ_c. Acceleration:
 /// the trajectory's, plus 50 m/s² at 12 kHz when μ_c ≥ 0.1, sampled every 20 µs.
-/// μ_c = 0.3 fails with an error; μ_c = 0.4 panics.
+/// μ_c = 0.3 fails with an error; μ_c = 0.4 panics. Trajectory change after cycle
+/// k ≥ 1: 1e-4/10^k m, except μ_c = 0.25, which never settles (1e-4 m every cycle).
 struct AnalyticDouble {
     calls: AtomicUsize,
 }
@@ -155,7 +156,13 @@ impl CaseRunner for AnalyticDouble {
                 peak_medial_force_n: 1000.0 + 1e5 * h,
                 peak_lateral_force_n: 500.0,
                 peak_max_pressure_pa: P[0],
-                trajectory_change_m: (k > 0).then(|| 1e-4 / 10f64.powi(k as i32)),
+                trajectory_change_m: (k > 0).then(|| {
+                    if mu == 0.25 {
+                        1e-4
+                    } else {
+                        1e-4 / 10f64.powi(k as i32)
+                    }
+                }),
                 rotation_change_rad: None,
             });
             progress(cycles.len() as f64 / request.cycles.max_cycles() as f64);
@@ -528,7 +535,8 @@ fn shipped_studies_load_with_the_papers_cases() {
         .map(|c| c.params.sim.contact.mesh_size)
         .collect();
     assert_eq!(h, [0.0006, 0.0004, 0.0002]);
-    assert_eq!(s.request().probe_phases, [0.276, 0.5221]);
+    // the contact is read at this gait's load peaks, not at the paper's (its gait's)
+    assert_eq!(s.request().probe_phases, builtin_axial_load_peaks());
     let s = Study::load(dir.join("coulomb_mu.yaml")).unwrap();
     let mu: Vec<f64> = s.cases.iter().map(|c| c.params.sim.friction.mu_c).collect();
     assert_eq!(mu, [0.2, 0.1, 0.05, 0.0]);
@@ -888,6 +896,560 @@ fn cases_run_in_parallel_and_keep_the_study_order() {
     for (i, res) in run.results.iter().enumerate() {
         assert_eq!(res.index, i);
         assert!(res.output().is_some());
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+// ---------------------------------------------------------------------------------------
+// Reference values and steady state in the tables
+// ---------------------------------------------------------------------------------------
+
+/// The phases of the two peaks of the applied axial load (−F_y) of the built-in gait as
+/// sampled, found by scanning it (independently of the report's own search).
+fn builtin_axial_load_peaks() -> Vec<f64> {
+    let g = knee_core::gait::Gait::builtin(&knee_core::SimParams::default().gait).unwrap();
+    let period = g.period().unwrap();
+    let n = 20_000;
+    let load: Vec<f64> = (0..n)
+        .map(|i| -g.at(period * i as f64 / n as f64).force.y)
+        .collect();
+    let mut peaks: Vec<(f64, f64)> = (1..n - 1)
+        .filter(|&i| load[i] > load[i - 1] && load[i] >= load[i + 1])
+        .map(|i| (i as f64 / n as f64, load[i]))
+        .collect();
+    peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut two: Vec<f64> = peaks[..2].iter().map(|p| p.0).collect();
+    two.sort_by(f64::total_cmp);
+    two
+}
+
+/// The line of `md` that starts with `start`, and the two lines after it.
+fn md_rows<'a>(md: &'a str, start: &str) -> [&'a str; 3] {
+    let lines: Vec<&str> = md.lines().collect();
+    let i = lines
+        .iter()
+        .position(|l| l.starts_with(start))
+        .unwrap_or_else(|| panic!("no line starting `{start}` in\n{md}"));
+    [lines[i], lines[i + 1], lines[i + 2]]
+}
+
+fn text_cell(rows: &[Vec<String>], pred: impl Fn(&Vec<String>) -> bool, name: &str) -> String {
+    let c = col(rows, name);
+    rows.iter()
+        .skip(1)
+        .find(|r| pred(r))
+        .unwrap_or_else(|| panic!("row for {name}"))[c]
+        .clone()
+}
+
+#[test]
+fn shipped_studies_carry_the_papers_values() {
+    use knee_study::spec::TableSpec;
+    use knee_study::WearMethod;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("params/studies");
+    // the built-in gait's load peaks are at 15 % and 50 % (the keypoints of AXIAL_BW)
+    let peaks = builtin_axial_load_peaks();
+    assert!(
+        (peaks[0] - 0.15).abs() < 1e-9 && (peaks[1] - 0.5).abs() < 1e-9,
+        "{peaks:?}"
+    );
+    // Table 5
+    let s = Study::load(dir.join("friction_models.yaml")).unwrap();
+    let TableSpec::WearMethods(w) = &s.tables[0] else {
+        panic!("wear_methods first")
+    };
+    let p = w.paper.as_ref().unwrap();
+    assert_eq!(p.source(), "Askari & Andersen 2021, Table 5");
+    assert_eq!(p.rows.len(), 7);
+    let a1 = &p.rows["A1"];
+    let i = a1.method(WearMethod::I).unwrap();
+    assert_eq!(
+        (i.medial, i.lateral, i.volumetric),
+        (Some(0.1), Some(0.086), Some(8.79))
+    );
+    let c1 = p.rows["C1"].method(WearMethod::Ii).unwrap();
+    assert_eq!(
+        (c1.medial, c1.lateral, c1.volumetric),
+        (Some(0.036), Some(0.059), Some(5.61))
+    );
+    let b3 = p.rows["B3"].method(WearMethod::Iii).unwrap();
+    assert_eq!(
+        (b3.medial, b3.lateral, b3.volumetric),
+        (Some(0.057), Some(0.05), Some(6.59))
+    );
+    // Table 6: μ_c = 0.2, 0.1, 0.05, 0
+    let s = Study::load(dir.join("coulomb_mu.yaml")).unwrap();
+    let TableSpec::Wear(w) = &s.tables[0] else {
+        panic!("wear first")
+    };
+    let p = w.paper.as_ref().unwrap();
+    let row = |n: &str| {
+        let r = p.rows[n];
+        (r.medial.unwrap(), r.lateral.unwrap(), r.volumetric.unwrap())
+    };
+    assert_eq!(row("μ_c = 0.2"), (0.031, 0.023, 6.07));
+    assert_eq!(row("μ_c = 0.1"), (0.060, 0.052, 6.76));
+    assert_eq!(row("μ_c = 0.05"), (0.049, 0.050, 7.01));
+    assert_eq!(row("μ_c = 0.0"), (0.037, 0.031, 6.09));
+    // Table 7: seven rows
+    let s = Study::load(dir.join("stribeck.yaml")).unwrap();
+    let TableSpec::Wear(w) = &s.tables[0] else {
+        panic!("wear first")
+    };
+    let p = w.paper.as_ref().unwrap();
+    assert_eq!(p.rows.len(), 7);
+    assert_eq!(p.rows["0.1/0.065"].medial, Some(0.0466));
+    assert_eq!(p.rows["v0 = 10 mm/s"].lateral, Some(0.056));
+    // Table 3: both peaks of each mesh, the paper's phases kept apart from this gait's
+    let s = Study::load(dir.join("mesh.yaml")).unwrap();
+    let TableSpec::ContactAtPhases(c) = &s.tables[0] else {
+        panic!("contact first")
+    };
+    assert_eq!(c.body_height_m, Some(1.8));
+    let p = c.paper.as_ref().unwrap();
+    assert_eq!(p.phases.as_deref(), Some(&[0.276, 0.5221][..]));
+    let r = &p.rows["h = 0.2 mm"];
+    assert_eq!(r.elements, Some(92568));
+    let (p1, p2) = (r.peaks[0].unwrap(), r.peaks[1].unwrap());
+    assert_eq!(
+        (p1.medial_force, p1.lateral_moment),
+        (Some(151.6), Some(3.98e-4))
+    );
+    assert_eq!(
+        (p2.lateral_force, p2.medial_max_pressure),
+        (Some(80.9), Some(23.15))
+    );
+    assert!(c
+        .title
+        .as_deref()
+        .unwrap()
+        .contains("paper: 27.6 %, 52.21 %; this gait: 15 %, 50 %"));
+}
+
+#[test]
+fn paper_blocks_are_checked_and_errors_name_the_key() {
+    let d = scratch("study", "paper_errors");
+    let head = "cases:\n  - sweep: {friction.mu_c: [0.05, 0.1]}\n    name: \"mu {friction.mu_c}\"\ntables:\n";
+    let e = err_text(load(
+        &d,
+        "a.yaml",
+        &format!(
+            "{head}  - kind: wear\n    paper:\n      rows:\n        mu 0.01: {{medial: 1.0}}\n"
+        ),
+    ));
+    assert!(
+        e.contains("tables[0].paper.rows.mu 0.01") && e.contains("no case named"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "b.yaml",
+        &format!(
+            "{head}  - kind: wear\n    paper:\n      rows:\n        mu 0.1: {{medail: 1.0}}\n"
+        ),
+    ));
+    assert!(
+        e.contains("tables[0]") && e.contains("unknown field `medail`"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "c.yaml",
+        &format!(
+            "{head}  - kind: wear\n    cases: [mu 0.1]\n    paper:\n      rows:\n        mu 0.05: {{medial: 1.0}}\n"
+        ),
+    ));
+    assert!(
+        e.contains("tables[0].paper.rows.mu 0.05") && e.contains("not one of this table's"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "d.yaml",
+        &format!("{head}  - kind: wear_methods\n    paper:\n      rows:\n        mu 0.1: {{iv: {{medial: 1.0}}}}\n"),
+    ));
+    assert!(e.contains("unknown field `iv`"), "{e}");
+    let e = err_text(load(
+        &d,
+        "e.yaml",
+        &format!("{head}  - kind: wear_methods\n    paper:\n      rows:\n        mu 0.1: {{i: {{volumetric: .nan}}}}\n"),
+    ));
+    assert!(
+        e.contains("tables[0].paper.rows.mu 0.1.i.volumetric") && e.contains("finite"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "f.yaml",
+        &format!(
+            "{head}  - kind: contact_at_phases\n    phases: [0.15, 0.5]\n    paper:\n      rows:\n        mu 0.1:\n          peaks: [~, ~, {{medial_force: 1.0}}]\n"
+        ),
+    ));
+    assert!(
+        e.contains("tables[0].paper.rows.mu 0.1.peaks") && e.contains("2 phases"),
+        "{e}"
+    );
+    let e = err_text(load(
+        &d,
+        "g.yaml",
+        &format!(
+            "{head}  - kind: contact_at_phases\n    phases: [0.15, 0.5]\n    paper:\n      phases: [0.276]\n"
+        ),
+    ));
+    assert!(e.contains("tables[0].paper.phases"), "{e}");
+    let e = err_text(load(
+        &d,
+        "h.yaml",
+        &format!("{head}  - kind: damage\n    paper: {{rows: {{}}}}\n"),
+    ));
+    assert!(e.contains("unknown field `paper`"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+const WITH_PAPER: &str = "\
+title: Reference values
+overrides: {friction.model: A1, wear.cycles: 1000000.0}
+cycles: 2
+cases:
+  - sweep: {friction.mu_c: [0.05, 0.1]}
+    name: \"mu {friction.mu_c}\"
+tables:
+  - kind: wear
+    method: i
+    columns: [friction.mu_c]
+    paper:
+      source: \"Test reference, Table 9\"
+      rows:
+        \"mu 0.1\": {medial: 1.0e-5, volumetric: 2.0}
+  - kind: wear_methods
+    paper:
+      rows:
+        \"mu 0.1\": {ii: {lateral: 1.0}}
+  - kind: contact_at_phases
+    phases: [0.25, 0.5]
+    body_height_m: 1.8
+    paper:
+      source: \"Test reference, Table 8\"
+      phases: [0.3, 0.6]
+      rows:
+        \"mu 0.1\":
+          elements: 1000
+          peaks:
+            - {medial_force: 100.0, medial_moment: 0.5, medial_max_pressure: 2.0}
+            - ~
+  - kind: damage
+";
+
+#[test]
+fn paper_values_show_beside_the_projects_with_the_ratio_and_missing_ones_as_dashes() {
+    use knee_study::report::sig3;
+    let d = scratch("study", "paper");
+    let s = load(&d, "study.yaml", WITH_PAPER).unwrap();
+    let out = d.join("out");
+    let (_, files) = knee_study::run_study(&s, &AnalyticDouble::new(), &out, &quiet(2)).unwrap();
+    let md = std::fs::read_to_string(&files.report).unwrap();
+    // the double's method i wear of μ_c = 0.1 by hand (k·σ·s), mm/Mc and mm³/Mc
+    let sl = sliding(0.1);
+    let (dm, dl) = (2.2e-16 * P[0] * sl[0], 2.2e-16 * P[1] * sl[1]);
+    let vol = 25.0 * AREA * (dm + dl) * 1e15;
+    let (dm, dl) = (dm * 1e9, dl * 1e9);
+
+    // wear table: project row, then the paper's values, then project/paper; the lateral
+    // value the study does not give shows as –
+    let [project, paper, ratio] = md_rows(&md, "| mu 0.1 | 0.1 |");
+    assert_eq!(
+        project,
+        format!(
+            "| mu 0.1 | 0.1 | {} | {} | {} | n/a (Δ 10.0 µm) |",
+            sig3(dm),
+            sig3(dl),
+            sig3(vol)
+        )
+    );
+    assert_eq!(paper, "| ↳ paper |  | 1e-5 | – | 2 |  |");
+    assert_eq!(
+        ratio,
+        format!(
+            "| ↳ ratio |  | {} | – | {} |  |",
+            sig3(dm / 1e-5),
+            sig3(vol / 2.0)
+        )
+    );
+    // a case without reference values: every reference cell is –
+    let [_, paper, ratio] = md_rows(&md, "| mu 0.05 | 0.05 |");
+    assert_eq!(paper, "| ↳ paper |  | – | – | – |  |");
+    assert_eq!(ratio, "| ↳ ratio |  | – | – | – |  |");
+    assert!(
+        md.contains("Reference values: Test reference, Table 9."),
+        "{md}"
+    );
+    assert!(md.contains(
+        "**Reference values** (Test reference, Table 9; the paper; Test reference, Table 8"
+    ));
+    // CSV: separate columns, empty where missing
+    let t = read_csv(&out.join("table1_wear.csv"));
+    close(
+        cell(&t, "mu 0.1", "medial_linear_mm_per_mc_paper"),
+        1e-5,
+        "paper",
+    );
+    close(
+        cell(&t, "mu 0.1", "medial_linear_mm_per_mc_ratio"),
+        dm / 1e-5,
+        "ratio",
+    );
+    close(
+        cell(&t, "mu 0.1", "volumetric_mm3_per_mc_ratio"),
+        vol / 2.0,
+        "ratio",
+    );
+    let is = |n: &'static str| move |r: &Vec<String>| r[0] == n;
+    assert_eq!(
+        text_cell(&t, is("mu 0.1"), "lateral_linear_mm_per_mc_paper"),
+        ""
+    );
+    assert_eq!(
+        text_cell(&t, is("mu 0.1"), "lateral_linear_mm_per_mc_ratio"),
+        ""
+    );
+    assert_eq!(
+        text_cell(&t, is("mu 0.05"), "medial_linear_mm_per_mc_ratio"),
+        ""
+    );
+    assert_eq!(
+        text_cell(&t, is("mu 0.1"), "steady"),
+        "",
+        "a fixed count is not tested"
+    );
+    close(
+        cell(&t, "mu 0.1", "trajectory_change_m"),
+        1e-5,
+        "last change",
+    );
+
+    // wear_methods table: one value of method ii given, the rest –
+    let t5 = read_csv(&out.join("table2_wear_methods.csv"));
+    let s2 = &t5[0];
+    assert!(
+        s2.contains(&"ii_lateral_linear_mm_per_mc_ratio".to_string()),
+        "{s2:?}"
+    );
+    let lat_ii = cell(&t5, "mu 0.1", "ii_lateral_linear_mm_per_mc");
+    close(
+        cell(&t5, "mu 0.1", "ii_lateral_linear_mm_per_mc_ratio"),
+        lat_ii,
+        "÷ 1",
+    );
+    let paper5 = md
+        .lines()
+        .skip_while(|l| !l.starts_with("## Table 2"))
+        .skip_while(|l| !l.starts_with("| mu 0.1 |"))
+        .nth(1)
+        .unwrap();
+    assert_eq!(
+        paper5, "| ↳ paper | –/– | – | –/1 | – | –/– | – |  |",
+        "Table 5 layout: W.D. medial/lateral, V.W."
+    );
+
+    // contact table: the 1st peak compared, the 2nd (~) not; the reference's phases shown
+    let t3 = read_csv(&out.join("table3_contact_at_phases.csv"));
+    let bw = 75.0 * 9.81;
+    let fm = 1000.0 * 1.25 + 1e5 * s.cases[1].params.sim.contact.mesh_size;
+    let peak = |k: &'static str| move |r: &Vec<String>| r[0] == "mu 0.1" && r[1] == k;
+    let v = |k: &'static str, name: &str| text_cell(&t3, peak(k), name);
+    close(
+        v("1", "medial_force_pct_bw_paper").parse().unwrap(),
+        100.0,
+        "paper CF",
+    );
+    close(
+        v("1", "medial_force_pct_bw_ratio").parse().unwrap(),
+        fm / bw * 100.0 / 100.0,
+        "CF ratio",
+    );
+    let cm = 0.02 * fm / (bw * 1.8) * 100.0;
+    close(
+        v("1", "medial_moment_pct_bw_bh").parse().unwrap(),
+        cm,
+        "CM %BW·BH",
+    );
+    close(
+        v("1", "medial_moment_pct_bw_bh_ratio").parse().unwrap(),
+        cm / 0.5,
+        "CM ratio",
+    );
+    // the reference pressure in the column's unit (Pa)
+    close(
+        v("1", "medial_max_pressure_pa_paper").parse().unwrap(),
+        2e6,
+        "CP in Pa",
+    );
+    close(
+        v("1", "medial_max_pressure_pa_ratio").parse().unwrap(),
+        2.0,
+        "CP ratio",
+    );
+    assert_eq!(v("1", "lateral_force_pct_bw_ratio"), "");
+    assert_eq!(
+        v("2", "medial_force_pct_bw_ratio"),
+        "",
+        "no reference for the 2nd peak"
+    );
+    assert_eq!(v("1", "paper_phase"), "0.3");
+    assert_eq!(v("2", "paper_phase"), "0.6");
+    assert_eq!(v("1", "paper_elements"), "1000");
+    let [project, paper, ratio] = md_rows(&md, "| mu 0.1 | 0.4/442 |");
+    assert!(
+        project.contains(&format!("| {:.1} |", fm / bw * 100.0)),
+        "{project}"
+    );
+    assert!(project.contains("| 25% | 1st |"), "{project}");
+    assert_eq!(
+        paper,
+        "| ↳ paper | 1000 elements | 100 | – | 0.5 | – | 2 | – | 30% |  |  |"
+    );
+    assert!(
+        ratio.starts_with(&format!(
+            "| ↳ ratio |  | {} | – | {} | – | 2.00 | – |",
+            sig3(fm / bw),
+            sig3(cm / 0.5)
+        )),
+        "{ratio}"
+    );
+    for note in [
+        "Contact per condyle at phases of the gait cycle (25 %, 50 %; paper: 30 %, 60 %)",
+        "paper: 30 %, 60 %; this gait: 25 %, 50 %",
+        "The applied axial load of this gait peaks at 15 % (2.20 BW) and 50 % (2.80 BW); \
+         the table's phases are not at these peaks.",
+        "Reference values: Test reference, Table 8.",
+    ] {
+        assert!(md.contains(note), "{note} in\n{md}");
+    }
+    // tables without reference values keep their layout (no reference rows or columns)
+    let td = read_csv(&out.join("table4_damage.csv"));
+    assert!(!td[0].iter().any(|h| h.ends_with("_paper")), "{:?}", td[0]);
+    let after = md_rows(&md, "## Table 4");
+    assert!(
+        !md.split("## Table 4")
+            .nth(1)
+            .unwrap()
+            .split("## Figure")
+            .next()
+            .unwrap()
+            .contains("↳"),
+        "{after:?}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn not_steady_cases_are_marked_in_every_results_table() {
+    let d = scratch("study", "not_steady");
+    // the double settles by 1e-4/10^k m per cycle (steady at the 3rd cycle, < 2 µm);
+    // μ_c = 0.25 never settles and stops at max = 4
+    let s = load(
+        &d,
+        "s.yaml",
+        "cycles: {until_steady: 2.0e-6, min: 2, max: 4}
+cases:
+  - name: calm
+  - name: restless
+    set: {friction.mu_c: 0.25}
+fft: {min_freq_hz: 1000, peaks: 1}
+tables:
+  - kind: wear
+    columns: [friction.mu_c]
+    paper:
+      rows:
+        restless: {medial: 1.0}
+  - kind: wear_methods
+  - kind: damage
+  - kind: contact_at_phases
+    phases: [0.15, 0.5]
+  - kind: vibration
+",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let (run, files) = knee_study::run_study(&s, &AnalyticDouble::new(), &out, &quiet(2)).unwrap();
+    assert_eq!(run.results[0].output().unwrap().cycles.len(), 3);
+    assert_eq!(run.results[1].output().unwrap().cycles.len(), 4);
+    let md = std::fs::read_to_string(&files.report).unwrap();
+    // the header states the criterion, what max_cycles means, and the verdicts
+    for h in [
+        "**Steady state.** A case runs at least 2 gait cycles",
+        "less than 2.00 µm RMS",
+        "`max_cycles` = 4 is a cap, not a target",
+        "1 of 2 cases that ran reached steady state; not steady: restless (after 4 cycles, \
+         last change 100 µm).",
+    ] {
+        assert!(md.contains(h), "{h} in\n{md}");
+    }
+    // every results table: a Steady column, the not-steady case marked † in italics, a note
+    let sections: Vec<&str> = md
+        .split("\n## ")
+        .filter(|s| s.starts_with("Table "))
+        .collect();
+    assert_eq!(sections.len(), 5);
+    for sec in &sections {
+        let header = sec
+            .lines()
+            .find(|l| l.starts_with("| Case") || l.starts_with("| Model"))
+            .unwrap();
+        assert!(header.ends_with("| Steady (last Δ) |"), "{header}");
+        let calm = sec
+            .lines()
+            .find(|l| l.starts_with("| calm |"))
+            .unwrap_or_else(|| panic!("{sec}"));
+        assert!(
+            calm.ends_with("| yes (Δ 1.00 µm) |") && !calm.contains("| *"),
+            "{calm}"
+        );
+        let restless = sec
+            .lines()
+            .find(|l| l.starts_with("| restless † |"))
+            .unwrap_or_else(|| panic!("{sec}"));
+        assert!(restless.ends_with("| **no** (Δ 100 µm) |"), "{restless}");
+        // every value is in italics; only the labels are not (the μ_c column, the
+        // contact table's mesh size/nodes, phase and peak number)
+        let cells: Vec<&str> = restless
+            .trim_matches('|')
+            .split(" | ")
+            .map(str::trim)
+            .collect();
+        let labels = ["0.25", "0.4/442", "15%", "50%", "1st", "2nd"];
+        for c in &cells[1..cells.len() - 1] {
+            assert!(
+                (c.starts_with('*') && c.ends_with('*')) || labels.contains(c),
+                "`{c}` not in italics: {restless}"
+            );
+        }
+        assert!(
+            sec.contains(
+                "† Not steady (the trajectory change stayed ≥ 2.00 µm up to max_cycles): \
+                          restless: not steady after 4 cycles (last change 100 µm)."
+            ),
+            "{sec}"
+        );
+    }
+    // the ratio of a not-steady value is in italics too
+    let [_, paper, ratio] = md_rows(&md, "| restless † | 0.25 |");
+    assert!(paper.starts_with("| ↳ paper |  | 1 |"), "{paper}");
+    assert!(ratio.starts_with("| ↳ ratio |  | *"), "{ratio}");
+    // CSV: steady, cycles and the last change in every results table
+    for f in [
+        "table1_wear.csv",
+        "table2_wear_methods.csv",
+        "table3_damage.csv",
+        "table4_contact_at_phases.csv",
+        "table5_vibration.csv",
+    ] {
+        let t = read_csv(&out.join(f));
+        let row = |n: &'static str| move |r: &Vec<String>| r[0] == n;
+        assert_eq!(text_cell(&t, row("calm"), "steady"), "true", "{f}");
+        assert_eq!(text_cell(&t, row("restless"), "steady"), "false", "{f}");
+        assert_eq!(text_cell(&t, row("restless"), "cycles"), "4", "{f}");
+        close(cell(&t, "restless", "trajectory_change_m"), 1e-4, f);
     }
     std::fs::remove_dir_all(&d).ok();
 }

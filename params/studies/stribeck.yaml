@@ -11,7 +11,10 @@ description: >
 overrides:
   friction.model: B1
   wear.cycles: 5000000.0
-cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # steady: the femur trajectory changes < 50 µm cycle to cycle
+# Steady: the femur trajectory changes < 50 µm RMS from one cycle to the next, after at
+# least 3 cycles; max 6 is a cap: a case still changing after 6 cycles stops and is
+# reported as not steady (marked † in the tables, values in italics).
+cycles: {until_steady: 5.0e-5, min: 3, max: 6}
 cases:
   - name: "0.2/0.13"
     set: {friction.xi: 10.0, friction.v0: 0.005, friction.mu_s: 0.2, friction.mu_c: 0.13}
@@ -35,6 +38,18 @@ tables:
     method: iii
     columns: [friction.xi, friction.v0, friction.mu_s, friction.mu_c]
     cases: ["0.2/0.13", "0.1/0.065", "0.05/0.0325", "ξ = 5 s/m", "ξ = 15 s/m", "v0 = 2.5 mm/s", "v0 = 10 mm/s"]
+    # Source: Askari & Andersen 2021, Table 7 (seven rows (ξ [s/m], v0 [m/s], μs/μc);
+    # linear wear medial and lateral in mm/Mc, volumetric wear in mm³/Mc), as printed.
+    paper:
+      source: "Askari & Andersen 2021, Table 7"
+      rows:
+        "0.2/0.13":      {medial: 0.059,  lateral: 0.03,  volumetric: 7.74}  # 10, 0.005, 0.2/0.13
+        "0.1/0.065":     {medial: 0.0466, lateral: 0.044, volumetric: 6.81}  # 10, 0.005, 0.1/0.065
+        "0.05/0.0325":   {medial: 0.04,   lateral: 0.046, volumetric: 7.3}   # 10, 0.005, 0.05/0.0325
+        "ξ = 5 s/m":     {medial: 0.052,  lateral: 0.046, volumetric: 6.79}  # 5, 0.005, 0.1/0.065
+        "ξ = 15 s/m":    {medial: 0.050,  lateral: 0.043, volumetric: 6.92}  # 15, 0.005, 0.1/0.065
+        "v0 = 2.5 mm/s": {medial: 0.048,  lateral: 0.044, volumetric: 7.08}  # 10, 0.0025, 0.1/0.065
+        "v0 = 10 mm/s":  {medial: 0.050,  lateral: 0.056, volumetric: 6.73}  # 10, 0.01, 0.1/0.065
   - kind: damage
     methods: [iii]
 figures:

@@ -17,9 +17,12 @@
 //!
 //! [`sim_case::SimCaseRunner`] runs each case on the physics of `knee_core`;
 //! [`wear_report`] holds the damage outputs `knee_sim wear` shares with the studies, and
-//! [`plot`] the PNG figures.
+//! [`plot`] the PNG figures. Tables put the reference values a study file gives
+//! (`paper:`, see [`spec`]) under each case with the ratio, and mark the cases that
+//! did not reach steady state ([`compare`]).
 
 pub mod case;
+pub mod compare;
 pub mod plot;
 pub mod report;
 pub mod run;
@@ -31,6 +34,7 @@ pub use case::{
     AccelerationSample, CaseOutput, CaseRequest, CaseRunner, ContactProbe, CycleSpec,
     TrajectorySample,
 };
+pub use compare::Steady;
 pub use knee_core::contact::CondyleSummary;
 pub use knee_core::sim::CycleSummary;
 pub use knee_core::wear::WearMethod;

@@ -13,12 +13,16 @@ use knee_core::sim::CycleSummary;
 use knee_core::wear::WearMethod;
 use knee_io::{Error, Result};
 
+use knee_core::sim::cycle_period;
+use knee_io::gait_source::GaitSource;
+
 use crate::case::{AccelerationSample, CaseOutput, ContactProbe, CycleSpec};
+use crate::compare::{self, CsvRow, MdRows, Steady};
 use crate::plot::{self, Axis, Figure, Legend, LinePlot, MapFigure, Series};
 use crate::run::{CaseResult, StudyRun};
 use crate::spec::{
     self, Case, ContactTable, CurveFigureSpec, DamageTable, FftSpec, FigureSpec, MapFigureSpec,
-    MapQuantity, MomentAxis, Signal, Study, TableSpec, WearTable, WindowName,
+    MapQuantity, MomentAxis, Signal, Study, TableSpec, WearMethodsTable, WearTable, WindowName,
 };
 use crate::wear_report::{map_panel, write_node_csv, CreepJson, MethodsJson};
 
@@ -113,21 +117,7 @@ impl Table {
     }
 }
 
-/// `v` with 3 significant digits (exponent form outside 1e-3 … 1e5).
-pub fn sig3(v: f64) -> String {
-    if !v.is_finite() {
-        return "–".into();
-    }
-    if v == 0.0 {
-        return "0".into();
-    }
-    let a = v.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.2e}");
-    }
-    let digits = (2 - a.log10().floor() as i32).max(0) as usize;
-    format!("{v:.digits$}")
-}
+pub use crate::compare::sig3;
 
 fn num(v: f64) -> String {
     if v.is_finite() {
@@ -290,9 +280,33 @@ fn runs_table(ctx: &Ctx) -> Table {
     t
 }
 
-/// Paper Table 5: per case W.D. medial/lateral and V.W. for methods i, ii, iii.
-fn wear_methods_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
-    let (ok, failed) = ctx.ok_cases(list);
+/// The notes every results table ends with: the reference source, the cases that are
+/// not steady, the cases that failed.
+fn results_notes(
+    t: &mut Table,
+    ctx: &Ctx,
+    source: Option<&str>,
+    steady: &[(String, Steady)],
+    failed: &[String],
+) {
+    t.notes.extend(source.map(compare::paper_note));
+    t.notes
+        .extend(compare::steady_note(&ctx.study.cycles, steady));
+    t.notes.extend(failed_note(failed));
+}
+
+/// The steady columns' headers at the end of a table's headers.
+fn steady_headers(t: &mut Table) {
+    t.md_header.push(compare::STEADY_HEADER.into());
+    t.csv_header.extend(compare::STEADY_CSV.map(String::from));
+}
+
+/// Paper Table 5: per case W.D. medial/lateral and V.W. for methods i, ii, iii, with the
+/// reference values of `paper:` under each case.
+fn wear_methods_table(ctx: &Ctx, w: &WearMethodsTable) -> Table {
+    let (ok, failed) = ctx.ok_cases(w.cases.as_deref());
+    let paper = w.paper.as_ref();
+    let wp = paper.is_some();
     let mut t = Table {
         title: "Wear by method: wear depth W.D. medial/lateral (mm/Mc), volumetric wear \
                 V.W. (mm³/Mc)"
@@ -309,30 +323,36 @@ fn wear_methods_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
             "lateral_linear_mm_per_mc",
             "volumetric_mm3_per_mc",
         ] {
-            t.csv_header.push(format!("{}_{col}", m.name()));
+            compare::value_header(&mut t.csv_header, &format!("{}_{col}", m.name()), wp);
         }
     }
+    steady_headers(&mut t);
+    let mut steady = Vec::new();
     for (c, o) in ok {
-        let mut md = vec![c.name.clone()];
-        let mut csv = vec![c.name.clone()];
+        let st = Steady::of(&ctx.study.cycles, o);
+        let r = paper.and_then(|p| p.rows.get(&c.name));
+        let mut md = MdRows::new(&c.name, wp, &st);
+        let mut csv = CsvRow::new(wp);
+        csv.text(c.name.clone());
         for m in WearMethod::ALL {
             let s = &o.damage.methods[m.index()];
-            md.push(format!(
-                "{}/{}",
-                sig3(s.medial_mm_per_mc()),
-                sig3(s.lateral_mm_per_mc())
-            ));
-            md.push(sig3(s.volumetric_mm3_per_mc()));
-            csv.extend([
-                num(s.medial_mm_per_mc()),
-                num(s.lateral_mm_per_mc()),
-                num(s.volumetric_mm3_per_mc()),
-            ]);
+            let p = r.and_then(|r| r.method(m)).copied().unwrap_or_default();
+            let (dm, dl, v) = (
+                s.medial_mm_per_mc(),
+                s.lateral_mm_per_mc(),
+                s.volumetric_mm3_per_mc(),
+            );
+            md.pair((dm, p.medial), (dl, p.lateral), sig3);
+            md.value(v, p.volumetric, sig3);
+            csv.value(dm, p.medial);
+            csv.value(dl, p.lateral);
+            csv.value(v, p.volumetric);
         }
-        t.md_rows.push(md);
-        t.csv_rows.push(csv);
+        t.md_rows.extend(md.finish(&st));
+        t.csv_rows.push(csv.finish(&st));
+        steady.push((c.name.clone(), st));
     }
-    t.notes.extend(failed_note(&failed));
+    results_notes(&mut t, ctx, paper.map(|p| p.source()), &steady, &failed);
     t
 }
 
@@ -346,9 +366,11 @@ fn param_text(case: &Case, key: &str) -> String {
 }
 
 /// Paper Tables 6–7: parameter columns, one method's linear (medial, lateral) and
-/// volumetric wear rates.
+/// volumetric wear rates, with the reference values of `paper:` under each case.
 fn wear_table(ctx: &Ctx, w: &WearTable) -> Table {
     let (ok, failed) = ctx.ok_cases(w.cases.as_deref());
+    let paper = w.paper.as_ref();
+    let wp = paper.is_some();
     let mut t = Table {
         title: format!("Wear rates, method {}", w.method.name()),
         md_header: vec!["Case".into()],
@@ -367,35 +389,42 @@ fn wear_table(ctx: &Ctx, w: &WearTable) -> Table {
         ]
         .map(String::from),
     );
-    t.csv_header.extend(
-        [
-            "medial_linear_mm_per_mc",
-            "lateral_linear_mm_per_mc",
-            "volumetric_mm3_per_mc",
-        ]
-        .map(String::from),
-    );
-    for (c, o) in ok {
-        let s = &o.damage.methods[w.method.index()];
-        let cols: Vec<String> = w.columns.iter().map(|k| param_text(c, k)).collect();
-        let mut md = vec![c.name.clone()];
-        md.extend(cols.iter().cloned());
-        md.extend([
-            sig3(s.medial_mm_per_mc()),
-            sig3(s.lateral_mm_per_mc()),
-            sig3(s.volumetric_mm3_per_mc()),
-        ]);
-        let mut csv = vec![c.name.clone()];
-        csv.extend(cols);
-        csv.extend([
-            num(s.medial_mm_per_mc()),
-            num(s.lateral_mm_per_mc()),
-            num(s.volumetric_mm3_per_mc()),
-        ]);
-        t.md_rows.push(md);
-        t.csv_rows.push(csv);
+    for col in [
+        "medial_linear_mm_per_mc",
+        "lateral_linear_mm_per_mc",
+        "volumetric_mm3_per_mc",
+    ] {
+        compare::value_header(&mut t.csv_header, col, wp);
     }
-    t.notes.extend(failed_note(&failed));
+    steady_headers(&mut t);
+    let mut steady = Vec::new();
+    for (c, o) in ok {
+        let st = Steady::of(&ctx.study.cycles, o);
+        let p = paper
+            .and_then(|p| p.rows.get(&c.name))
+            .copied()
+            .unwrap_or_default();
+        let s = &o.damage.methods[w.method.index()];
+        let mut md = MdRows::new(&c.name, wp, &st);
+        let mut csv = CsvRow::new(wp);
+        csv.text(c.name.clone());
+        for k in &w.columns {
+            md.text(param_text(c, k), "");
+            csv.text(param_text(c, k));
+        }
+        for (v, p) in [
+            (s.medial_mm_per_mc(), p.medial),
+            (s.lateral_mm_per_mc(), p.lateral),
+            (s.volumetric_mm3_per_mc(), p.volumetric),
+        ] {
+            md.value(v, p, sig3);
+            csv.value(v, p);
+        }
+        t.md_rows.extend(md.finish(&st));
+        t.csv_rows.push(csv.finish(&st));
+        steady.push((c.name.clone(), st));
+    }
+    results_notes(&mut t, ctx, paper.map(|p| p.source()), &steady, &failed);
     t
 }
 
@@ -422,30 +451,36 @@ fn damage_table(ctx: &Ctx, d: &DamageTable) -> Table {
     t.md_header.push("Max creep medial/lateral (mm)".into());
     t.csv_header
         .extend(["medial_max_creep_mm", "lateral_max_creep_mm"].map(String::from));
+    steady_headers(&mut t);
+    let mut steady = Vec::new();
     for (c, o) in ok {
-        let mut md = vec![c.name.clone()];
-        let mut csv = vec![c.name.clone(), num(o.damage.cycles)];
+        let st = Steady::of(&ctx.study.cycles, o);
+        let mut md = MdRows::new(&c.name, false, &st);
+        let mut csv = CsvRow::new(false);
+        csv.text(c.name.clone());
+        csv.text(num(o.damage.cycles));
         for m in &methods {
             let s = &o.damage.methods[m.index()];
-            md.push(format!(
-                "{}/{}",
-                sig3(s.medial_damage * 1e3),
-                sig3(s.lateral_damage * 1e3)
-            ));
-            csv.push(num(s.medial_damage * 1e3));
-            csv.push(num(s.lateral_damage * 1e3));
+            md.pair(
+                (s.medial_damage * 1e3, None),
+                (s.lateral_damage * 1e3, None),
+                sig3,
+            );
+            csv.value(s.medial_damage * 1e3, None);
+            csv.value(s.lateral_damage * 1e3, None);
         }
-        md.push(format!(
-            "{}/{}",
-            sig3(o.damage.max_creep[0] * 1e3),
-            sig3(o.damage.max_creep[1] * 1e3)
-        ));
-        csv.push(num(o.damage.max_creep[0] * 1e3));
-        csv.push(num(o.damage.max_creep[1] * 1e3));
-        t.md_rows.push(md);
-        t.csv_rows.push(csv);
+        md.pair(
+            (o.damage.max_creep[0] * 1e3, None),
+            (o.damage.max_creep[1] * 1e3, None),
+            sig3,
+        );
+        csv.value(o.damage.max_creep[0] * 1e3, None);
+        csv.value(o.damage.max_creep[1] * 1e3, None);
+        t.md_rows.extend(md.finish(&st));
+        t.csv_rows.push(csv.finish(&st));
+        steady.push((c.name.clone(), st));
     }
-    t.notes.extend(failed_note(&failed));
+    results_notes(&mut t, ctx, None, &steady, &failed);
     t
 }
 
@@ -462,9 +497,99 @@ fn norm3(v: &[f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-/// Paper Table 3: per condyle contact force (%BW), moment and max pressure at phases.
+/// Phases as a list of percentages ("15 %, 50 %").
+fn phases_text(phases: &[f64]) -> String {
+    phases
+        .iter()
+        .map(|p| format!("{} %", plot::tick_label(p * 100.0)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The two peaks of the applied axial load of the study's gait (the gait `case` runs),
+/// as (phase, load [N]); None when the gait cannot be loaded.
+fn gait_load_peaks(study: &Study, case: &Case) -> Option<Vec<(f64, f64)>> {
+    let source = match &study.gait {
+        None => GaitSource::builtin(),
+        Some(p) => GaitSource::file(p),
+    };
+    let gait = source.load(&case.params.sim.gait).ok()?;
+    let period = cycle_period(Some(&gait), &case.params.sim.gait);
+    Some(compare::axial_load_peaks(&gait, period, 4000))
+}
+
+/// The note of a contact table on its phases: this gait's, the reference's, and where
+/// the applied axial load of the gait peaks.
+fn phases_note(ctx: &Ctx, ct: &ContactTable, first: Option<&Case>) -> String {
+    let order = (1..=ct.phases.len())
+        .map(ordinal)
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut s = match ct.paper.as_ref() {
+        Some(p) => match &p.phases {
+            Some(pp) => format!(
+                "Phases (paper: {}; this gait: {}): the reference's k-th peak, read on its \
+                 own gait ({}), is compared with this gait's k-th ({order}).",
+                phases_text(pp),
+                phases_text(&ct.phases),
+                p.source()
+            ),
+            None => format!(
+                "Phases (this gait): {} ({order}); the reference's k-th peak ({}) is \
+                 compared with the k-th here.",
+                phases_text(&ct.phases),
+                p.source()
+            ),
+        },
+        None => format!("Phases (this gait): {} ({order}).", phases_text(&ct.phases)),
+    };
+    if let Some(case) = first {
+        if let Some(peaks) = gait_load_peaks(ctx.study, case) {
+            let bw = case.params.sim.gait.body_weight * G;
+            let list: Vec<String> = peaks
+                .iter()
+                .map(|(ph, l)| {
+                    format!(
+                        "{} % ({} BW)",
+                        plot::tick_label((ph * 1e4).round() / 100.0),
+                        sig3(l / bw)
+                    )
+                })
+                .collect();
+            let _ = write!(
+                s,
+                " The applied axial load of this gait peaks at {}",
+                list.join(" and ")
+            );
+            let at_peaks = ct
+                .phases
+                .iter()
+                .all(|p| peaks.iter().any(|(ph, _)| (ph - p).abs() < 0.005));
+            s.push_str(if at_peaks {
+                "."
+            } else {
+                "; the table's phases are not at these peaks."
+            });
+        }
+    }
+    s
+}
+
+fn ordinal(k: usize) -> String {
+    match k {
+        1 => "1st".to_string(),
+        2 => "2nd".to_string(),
+        3 => "3rd".to_string(),
+        k => format!("{k}th"),
+    }
+}
+
+/// Paper Table 3: per condyle contact force (%BW), moment and max pressure at phases,
+/// with the reference values of `paper:` under each case and peak.
 fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
     let (ok, failed) = ctx.ok_cases(ct.cases.as_deref());
+    let paper = ct.paper.as_ref();
+    let wp = paper.is_some();
     let axis = match ct.moment_axis {
         MomentAxis::X => "M_x",
         MomentAxis::Y => "M_y",
@@ -476,8 +601,16 @@ fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
     } else {
         "N·m"
     };
+    let mut title = format!(
+        "Contact per condyle at phases of the gait cycle ({}",
+        phases_text(&ct.phases)
+    );
+    if let Some(pp) = paper.and_then(|p| p.phases.as_ref()) {
+        let _ = write!(title, "; paper: {}", phases_text(pp));
+    }
+    title.push(')');
     let mut t = Table {
-        title: "Contact per condyle at phases of the gait cycle".into(),
+        title,
         md_header: vec![
             "Case".into(),
             "Element size (mm)/number".into(),
@@ -490,34 +623,34 @@ fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
             "Gait percentage".into(),
             "Peak no.".into(),
         ],
-        csv_header: [
-            "case",
-            "peak",
-            "phase",
-            "t_s",
-            "mesh_size_m",
-            "nodes",
-            "medial_force_n",
-            "lateral_force_n",
-            "medial_force_pct_bw",
-            "lateral_force_pct_bw",
-            "medial_moment_nm",
-            "lateral_moment_nm",
-            "medial_max_pressure_pa",
-            "lateral_max_pressure_pa",
-        ]
-        .map(String::from)
-        .to_vec(),
+        csv_header: ["case", "peak", "phase"].map(String::from).to_vec(),
         ..Default::default()
     };
-    let ordinal = |k: usize| match k {
-        1 => "1st".to_string(),
-        2 => "2nd".to_string(),
-        3 => "3rd".to_string(),
-        k => format!("{k}th"),
-    };
+    let h = &mut t.csv_header;
+    if wp {
+        h.push("paper_phase".into());
+    }
+    h.extend(["t_s", "mesh_size_m", "nodes"].map(String::from));
+    if wp {
+        h.push("paper_elements".into());
+    }
+    h.extend(["medial_force_n", "lateral_force_n"].map(String::from));
+    compare::value_header(h, "medial_force_pct_bw", wp);
+    compare::value_header(h, "lateral_force_pct_bw", wp);
+    let bh = ct.body_height_m.is_some();
+    compare::value_header(h, "medial_moment_nm", wp && !bh);
+    compare::value_header(h, "lateral_moment_nm", wp && !bh);
+    if bh {
+        compare::value_header(h, "medial_moment_pct_bw_bh", wp);
+        compare::value_header(h, "lateral_moment_pct_bw_bh", wp);
+    }
+    compare::value_header(h, "medial_max_pressure_pa", wp);
+    compare::value_header(h, "lateral_max_pressure_pa", wp);
+    steady_headers(&mut t);
     let mut missing = Vec::new();
+    let mut steady = Vec::new();
     for (k, &phase) in ct.phases.iter().enumerate() {
+        let paper_phase = paper.and_then(|p| p.phases.as_ref()).map(|pp| pp[k]);
         for (c, o) in &ok {
             let Some(p) = o.probes.iter().find(|p| p.phase == phase) else {
                 if !missing.contains(&c.name) {
@@ -525,6 +658,12 @@ fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
                 }
                 continue;
             };
+            let st = Steady::of(&ctx.study.cycles, o);
+            let r = paper.and_then(|p| p.rows.get(&c.name));
+            let pk = r
+                .and_then(|r| r.peaks.get(k).copied().flatten())
+                .unwrap_or_default();
+            let elements = r.and_then(|r| r.elements);
             let bw = c.params.sim.gait.body_weight * G;
             let [m, l] = &p.condyles;
             let (fm, fl) = (norm3(&m.force.into()), norm3(&l.force.into()));
@@ -536,40 +675,67 @@ fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
                 Some(h) => v / (bw * h) * 100.0,
                 None => v,
             };
-            t.md_rows.push(vec![
-                c.name.clone(),
+            let mut md = MdRows::new(&c.name, wp, &st);
+            md.text(
                 format!(
                     "{}/{}",
                     plot::tick_label(c.params.sim.contact.mesh_size * 1e3),
                     o.wear_nodes.len()
                 ),
-                format!("{:.1}", fm / bw * 100.0),
-                format!("{:.1}", fl / bw * 100.0),
-                sig3(cm(mm)),
-                sig3(cm(ml)),
-                format!("{:.2}", m.max_pressure * 1e-6),
-                format!("{:.2}", l.max_pressure * 1e-6),
+                elements.map_or("–".into(), |e| format!("{e} elements")),
+            );
+            let f1 = |v: f64| format!("{v:.1}");
+            let f2 = |v: f64| format!("{v:.2}");
+            md.value(fm / bw * 100.0, pk.medial_force, f1);
+            md.value(fl / bw * 100.0, pk.lateral_force, f1);
+            md.value(cm(mm), pk.medial_moment, sig3);
+            md.value(cm(ml), pk.lateral_moment, sig3);
+            md.value(m.max_pressure * 1e-6, pk.medial_max_pressure, f2);
+            md.value(l.max_pressure * 1e-6, pk.lateral_max_pressure, f2);
+            md.text(
                 format!("{}%", plot::tick_label(phase * 100.0)),
-                ordinal(k + 1),
-            ]);
-            t.csv_rows.push(vec![
-                c.name.clone(),
-                (k + 1).to_string(),
-                num(phase),
-                num(p.t),
-                num(c.params.sim.contact.mesh_size),
-                o.wear_nodes.len().to_string(),
-                num(fm),
-                num(fl),
-                num(fm / bw * 100.0),
-                num(fl / bw * 100.0),
-                num(mm),
-                num(ml),
-                num(m.max_pressure),
-                num(l.max_pressure),
-            ]);
+                paper_phase.map_or("–".into(), |p| {
+                    format!("{}%", plot::tick_label(p * 100.0))
+                }),
+            );
+            md.text(ordinal(k + 1), "");
+            t.md_rows.extend(md.finish(&st));
+
+            let mut csv = CsvRow::new(wp);
+            csv.text(c.name.clone());
+            csv.text((k + 1).to_string());
+            csv.text(num(phase));
+            if wp {
+                csv.text(paper_phase.map_or(String::new(), num));
+            }
+            csv.text(num(p.t));
+            csv.text(num(c.params.sim.contact.mesh_size));
+            csv.text(o.wear_nodes.len().to_string());
+            if wp {
+                csv.text(elements.map_or(String::new(), |e| e.to_string()));
+            }
+            csv.text(num(fm));
+            csv.text(num(fl));
+            csv.value(fm / bw * 100.0, pk.medial_force);
+            csv.value(fl / bw * 100.0, pk.lateral_force);
+            if bh {
+                csv.text(num(mm));
+                csv.text(num(ml));
+                csv.value(cm(mm), pk.medial_moment);
+                csv.value(cm(ml), pk.lateral_moment);
+            } else {
+                csv.value(mm, pk.medial_moment);
+                csv.value(ml, pk.lateral_moment);
+            }
+            // the reference pressures in the column's unit (Pa)
+            csv.value(m.max_pressure, pk.medial_max_pressure.map(|v| v * 1e6));
+            csv.value(l.max_pressure, pk.lateral_max_pressure.map(|v| v * 1e6));
+            t.csv_rows.push(csv.finish(&st));
+            steady.push((c.name.clone(), st));
         }
     }
+    t.notes
+        .push(phases_note(ctx, ct, ok.first().map(|(c, _)| *c)));
     t.notes.push(format!(
         "CF: contact force magnitude per condyle in % body weight (BW = gait.body_weight · \
          {G} m/s²); CM: contact moment about the femur origin, component {axis}{}; CP: \
@@ -586,7 +752,7 @@ fn contact_table(ctx: &Ctx, ct: &ContactTable) -> Table {
             missing.join(", ")
         ));
     }
-    t.notes.extend(failed_note(&failed));
+    results_notes(&mut t, ctx, paper.map(|p| p.source()), &steady, &failed);
     t
 }
 
@@ -645,38 +811,42 @@ fn vibration_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
         .extend(["RMS (m/s²)", "Median step (µs)", "Rate (Hz)"].map(String::from));
     t.csv_header
         .extend(["rms_mps2", "median_step_s", "rate_hz", "samples"].map(String::from));
+    steady_headers(&mut t);
     let mut none = Vec::new();
+    let mut steady = Vec::new();
     for (c, o) in ok {
         let Some(s) = acceleration_spectrum(&o.acceleration, fft) else {
             none.push(c.name.clone());
             continue;
         };
-        let mut md = vec![c.name.clone()];
-        let mut csv = vec![c.name.clone()];
+        let st = Steady::of(&ctx.study.cycles, o);
+        let mut md = MdRows::new(&c.name, false, &st);
+        let mut csv = CsvRow::new(false);
+        csv.text(c.name.clone());
         for k in 0..fft.peaks {
             match s.peaks.get(k) {
                 Some(&(f, a)) => {
-                    md.push(format!("{:.2} ({})", f * 1e-3, sig3(a)));
-                    csv.push(num(f));
-                    csv.push(num(a));
+                    md.formatted(format!("{:.2} ({})", f * 1e-3, sig3(a)));
+                    csv.text(num(f));
+                    csv.text(num(a));
                 }
                 None => {
-                    md.push("–".into());
-                    csv.extend([String::new(), String::new()]);
+                    md.formatted("–".into());
+                    csv.text("");
+                    csv.text("");
                 }
             }
         }
-        md.push(sig3(s.rms));
-        md.push(sig3(s.median_step_s * 1e6));
-        md.push(plot::tick_label(s.rate_hz));
-        csv.extend([
-            num(s.rms),
-            num(s.median_step_s),
-            num(s.rate_hz),
-            s.samples.to_string(),
-        ]);
-        t.md_rows.push(md);
-        t.csv_rows.push(csv);
+        md.formatted(sig3(s.rms));
+        md.formatted(sig3(s.median_step_s * 1e6));
+        md.formatted(plot::tick_label(s.rate_hz));
+        for v in [num(s.rms), num(s.median_step_s), num(s.rate_hz)] {
+            csv.text(v);
+        }
+        csv.text(s.samples.to_string());
+        t.md_rows.extend(md.finish(&st));
+        t.csv_rows.push(csv.finish(&st));
+        steady.push((c.name.clone(), st));
     }
     t.notes.push(format!(
         "Signal: {} of the femur-origin acceleration over the last cycle, resampled \
@@ -706,7 +876,7 @@ fn vibration_table(ctx: &Ctx, list: Option<&[String]>) -> Table {
             none.join(", ")
         ));
     }
-    t.notes.extend(failed_note(&failed));
+    results_notes(&mut t, ctx, None, &steady, &failed);
     t
 }
 
@@ -1098,7 +1268,7 @@ fn build_tables(ctx: &Ctx) -> Vec<Table> {
     let mut tables = vec![runs_table(ctx)];
     for (i, spec) in ctx.study.tables.iter().enumerate() {
         let mut t = match spec {
-            TableSpec::WearMethods(w) => wear_methods_table(ctx, w.cases.as_deref()),
+            TableSpec::WearMethods(w) => wear_methods_table(ctx, w),
             TableSpec::Wear(w) => wear_table(ctx, w),
             TableSpec::Damage(d) => damage_table(ctx, d),
             TableSpec::ContactAtPhases(c) => contact_table(ctx, c),
@@ -1245,6 +1415,65 @@ fn cycles_text(cycles: &CycleSpec) -> String {
     }
 }
 
+/// The paragraph of `report.md` on the steady-state criterion and which cases met it.
+fn steady_paragraph(study: &Study, run: &StudyRun) -> String {
+    let verdicts: Vec<(&Case, Steady)> = study
+        .cases
+        .iter()
+        .zip(&run.results)
+        .filter_map(|(c, r)| r.output().map(|o| (c, Steady::of(&study.cycles, o))))
+        .collect();
+    match study.cycles {
+        CycleSpec::Fixed(n) => format!(
+            "**Cycles.** Every case runs exactly {n} gait cycles (`cycles: {n}`); no \
+             steady-state test is made. The tables' *Steady* column reads n/a and gives the \
+             last cycle's RMS change of the femur-origin trajectory (Δ) from the cycle \
+             before, so a reader can judge how settled the numbers are."
+        ),
+        CycleSpec::Steady {
+            threshold_m,
+            min_cycles,
+            max_cycles,
+        } => {
+            let not: Vec<String> = verdicts
+                .iter()
+                .filter(|(_, s)| s.not_steady())
+                .map(|(c, s)| format!("{} ({})", c.name, s.short_text()))
+                .collect();
+            let d = sig3(threshold_m * 1e6);
+            let mut p = format!(
+                "**Steady state.** A case runs at least {min_cycles} gait cycles and stops at \
+                 the first cycle whose femur-origin trajectory differs from the previous \
+                 cycle's by less than {d} µm RMS (sampled at the same phases): it is then \
+                 *steady*. `max_cycles` = {max_cycles} is a cap, not a target: a case that has \
+                 not met the criterion after {max_cycles} cycles stops there and is **not \
+                 steady** (`cycles: {{until_steady: {}, min: {min_cycles}, max: \
+                 {max_cycles}}}`). The tables' *Steady* column gives the verdict with the last \
+                 cycle's change Δ; a not-steady case is marked {} and its values are in \
+                 italics: they are its last cycle's, not a steady-state result. ",
+                spec::value_text(&threshold_m.into()),
+                compare::NOT_STEADY
+            );
+            if not.is_empty() {
+                let _ = write!(
+                    p,
+                    "All {} cases that ran reached steady state.",
+                    verdicts.len()
+                );
+            } else {
+                let _ = write!(
+                    p,
+                    "{} of {} cases that ran reached steady state; not steady: {}.",
+                    verdicts.len() - not.len(),
+                    verdicts.len(),
+                    not.join("; ")
+                );
+            }
+            p
+        }
+    }
+}
+
 /// The head of `report.md`: title, description, how the study ran, its parameters.
 fn report_intro(md: &mut String, study: &Study, run: &StudyRun) {
     let _ = writeln!(md, "# {}\n", study.title);
@@ -1262,6 +1491,7 @@ fn report_intro(md: &mut String, study: &Study, run: &StudyRun) {
         run.jobs,
         sig3(run.wall_time_s)
     );
+    let _ = writeln!(md, "{}\n", steady_paragraph(study, run));
     if let Some(b) = &study.base {
         let _ = writeln!(md, "Base parameters: `{}`.\n", b.display());
     }
@@ -1275,10 +1505,33 @@ fn report_intro(md: &mut String, study: &Study, run: &StudyRun) {
     }
     let _ = writeln!(
         md,
-        "Results refer to the last simulated cycle of each case (the steady cycle); wear for \
-         N cycles is that cycle's wear × N (the paper's linear assumption). Per-node data and \
-         trajectories are in `cases/`, every number in `summary.json`.\n"
+        "Results refer to the last simulated cycle of each case (the steady cycle when the \
+         case reached steady state); wear for N cycles is that cycle's wear × N (the paper's \
+         linear assumption). Per-node data and trajectories are in `cases/`, every number in \
+         `summary.json`.\n"
     );
+    let sources: Vec<&str> = study
+        .tables
+        .iter()
+        .filter_map(|t| match t {
+            TableSpec::WearMethods(w) => w.paper.as_ref().map(|p| p.source()),
+            TableSpec::Wear(w) => w.paper.as_ref().map(|p| p.source()),
+            TableSpec::ContactAtPhases(c) => c.paper.as_ref().map(|p| p.source()),
+            _ => None,
+        })
+        .collect();
+    if !sources.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Reference values** ({}, from the study file's `paper:` blocks): under each \
+             case, the `{}` row gives the reference's value in the same column and the `{}` \
+             row project/paper; – where the reference gives no value. The CSV files have \
+             them as the columns `<column>_paper` and `<column>_ratio`.\n",
+            sources.join("; "),
+            compare::PAPER_ROW,
+            compare::RATIO_ROW
+        );
+    }
 }
 
 /// The tables of `report.md` (the `runs` table first, unnumbered) with their CSV links.

@@ -7,7 +7,7 @@
 //! gait: ../gait/walk.csv         # optional gait input (default: built-in level walking)
 //! overrides:                     # parameters common to every case (dotted or nested)
 //!   friction.model: A1
-//! cycles: 3                      # or: {until_steady: 1.0e-5, min: 2, max: 10} (m)
+//! cycles: {until_steady: 5.0e-5, min: 3, max: 6}   # or a fixed count: `cycles: 3`
 //! cases:
 //!   - name: frictionless         # one case: a name and its parameters
 //!     set: {friction.model: none}
@@ -20,6 +20,10 @@
 //!   - kind: wear                 # wear_methods | wear | damage | contact_at_phases | vibration
 //!     method: iii
 //!     columns: [friction.mu_c]
+//!     paper:                     # optional reference values (see below)
+//!       source: "Askari & Andersen 2021, Table 6"
+//!       rows:
+//!         "μ_c = 0.1": {medial: 0.060, lateral: 0.052, volumetric: 6.76}
 //! figures:
 //!   - kind: wear_map             # wear_map | loci | phase_portrait | spectrum
 //!     quantity: damage
@@ -27,12 +31,68 @@
 //!     unit: mm
 //! ```
 //!
+//! # Cycles and steady state
+//!
+//! `cycles: N` runs every case exactly N gait cycles; no steady-state test is made (the
+//! report still gives the last cycle's trajectory change). `cycles: {until_steady: d,
+//! min: m, max: M}` (defaults min 2, max 10) runs a case until the RMS change of the
+//! femur-origin trajectory from the previous cycle, sampled at the same phases
+//! ([`crate::CycleSummary::trajectory_change_m`]), is below `d` metres, after at least
+//! `m` cycles; `max` (`max_cycles`) is a cap, not a target: a case that has not met the
+//! criterion after `M` cycles stops there and is **not steady**
+//! ([`crate::CycleSpec::reached_steady`] is false). Every results table has a *Steady*
+//! column (yes / no / n/a for a fixed count, with the last change), and a not-steady
+//! case's values are in italics, marked † with a note "not steady after N cycles (last
+//! change X µm)"; its numbers are those of its last cycle, not a result.
+//!
+//! # Reference values (`paper:`)
+//!
+//! The `wear_methods`, `wear` and `contact_at_phases` tables take a `paper:` block:
+//! `source` (named under the table; default "the paper") and `rows`, keyed by case name
+//! (the table's rows; each must be one of the table's cases), with the values in the
+//! units the table shows. Any value, method, peak or case left out shows as `–`. In
+//! `report.md` each case's row is followed by a `↳ paper` row (the reference values)
+//! and a `↳ ratio` row (project / paper); the CSV has, after each compared column `X`,
+//! the columns `X_paper` (in `X`'s unit) and `X_ratio`.
+//!
+//! ```yaml
+//! - kind: wear_methods           # per case, per method i | ii | iii
+//!   paper:
+//!     source: "Askari & Andersen 2021, Table 5"
+//!     rows:
+//!       A1:
+//!         i:   {medial: 0.100, lateral: 0.086, volumetric: 8.79}   # mm/Mc, mm/Mc, mm³/Mc
+//!         ii:  {medial: 0.045, lateral: 0.059, volumetric: 4.97}
+//! - kind: wear                   # per case: the table's `method`
+//!   paper:
+//!     rows:
+//!       "0.2/0.13": {medial: 0.059, lateral: 0.03, volumetric: 7.74}
+//! - kind: contact_at_phases
+//!   phases: [0.15, 0.5]          # this gait's 1st and 2nd peak
+//!   body_height_m: 1.8           # moments in %BW·BH, as the paper's
+//!   paper:
+//!     source: "Askari & Andersen 2021, Table 3"
+//!     phases: [0.276, 0.5221]    # the paper's gait's peaks (shown; one per phase)
+//!     rows:
+//!       "h = 0.6 mm":
+//!         elements: 10374        # shown, not compared
+//!         peaks:                 # one per phase of the table, in order; ~ = none
+//!           - {medial_force: 153.0, lateral_force: 3.0, medial_moment: -0.024,
+//!              lateral_moment: 3.53e-4, medial_max_pressure: 23.20, lateral_max_pressure: 5.97}
+//!           - ~
+//! ```
+//!
+//! Contact keys: `medial_force`, `lateral_force` (%BW), `medial_moment`,
+//! `lateral_moment` (%BW·BH with `body_height_m`, else N·m, about the table's
+//! `moment_axis`), `medial_max_pressure`, `lateral_max_pressure` (MPa). The `damage` and
+//! `vibration` tables take no `paper:` block.
+//!
 //! Every key is checked (`deny_unknown_fields`); errors name the key (`cases[2].nmae`,
-//! `figures[0].unit`) and, for parameters, the case and the nearest valid names. All
-//! cases are resolved into validated [`Params`] before anything runs, so a typo never
-//! costs a simulation.
+//! `figures[0].unit`, `tables[0].paper.rows.A9`) and, for parameters, the case and the
+//! nearest valid names. All cases are resolved into validated [`Params`] before
+//! anything runs, so a typo never costs a simulation.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -170,10 +230,161 @@ impl Default for FftSpec {
     }
 }
 
-/// Fields every table has.
+/// Reference values of one table (`paper:`): where they come from and, per case (the
+/// table's rows, keyed by case name), the values in the table's units. `R` is the
+/// kind's row: [`MethodsRef`] (`wear_methods`) or [`WearRef`] (`wear`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Paper<R> {
+    /// Where the values come from ("Askari & Andersen 2021, Table 5"), named under the
+    /// table. Default "the paper".
+    #[serde(default)]
+    pub source: Option<String>,
+    /// Per case name, its reference values; a case or value not given shows as `–`.
+    #[serde(default = "BTreeMap::new")]
+    pub rows: BTreeMap<String, R>,
+}
+
+impl<R> Paper<R> {
+    /// The source as printed.
+    pub fn source(&self) -> &str {
+        self.source.as_deref().unwrap_or("the paper")
+    }
+}
+
+/// Reference wear rates of one case and method: maximum linear wear medial and lateral
+/// (mm/Mc) and volumetric wear (mm³/Mc). A value left out is not compared.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WearRef {
+    /// Medial linear wear rate (W.D.) [mm/Mc].
+    pub medial: Option<f64>,
+    /// Lateral linear wear rate (W.D.) [mm/Mc].
+    pub lateral: Option<f64>,
+    /// Volumetric wear rate (V.W.) [mm³/Mc].
+    pub volumetric: Option<f64>,
+}
+
+impl WearRef {
+    /// (key, value) of the values given.
+    fn values(&self) -> [(&'static str, Option<f64>); 3] {
+        [
+            ("medial", self.medial),
+            ("lateral", self.lateral),
+            ("volumetric", self.volumetric),
+        ]
+    }
+}
+
+/// Reference wear of one case by method (a row of the paper's Table 5).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MethodsRef {
+    /// Method i (Archard, constant factor).
+    pub i: Option<WearRef>,
+    /// Method ii (Kang).
+    pub ii: Option<WearRef>,
+    /// Method iii (Abdelgaied).
+    pub iii: Option<WearRef>,
+}
+
+impl MethodsRef {
+    /// The values of `method`, if given.
+    pub fn method(&self, method: WearMethod) -> Option<&WearRef> {
+        match method {
+            WearMethod::I => self.i.as_ref(),
+            WearMethod::Ii => self.ii.as_ref(),
+            WearMethod::Iii => self.iii.as_ref(),
+        }
+    }
+}
+
+/// Reference contact of one case at one peak (a row of the paper's Table 3), in the
+/// `contact_at_phases` table's units.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactPeakRef {
+    /// Medial contact force [%BW].
+    pub medial_force: Option<f64>,
+    /// Lateral contact force [%BW].
+    pub lateral_force: Option<f64>,
+    /// Medial contact moment [%BW·BH with the table's `body_height_m`, else N·m].
+    pub medial_moment: Option<f64>,
+    /// Lateral contact moment [as `medial_moment`].
+    pub lateral_moment: Option<f64>,
+    /// Medial maximum contact pressure [MPa].
+    pub medial_max_pressure: Option<f64>,
+    /// Lateral maximum contact pressure [MPa].
+    pub lateral_max_pressure: Option<f64>,
+}
+
+impl ContactPeakRef {
+    fn values(&self) -> [(&'static str, Option<f64>); 6] {
+        [
+            ("medial_force", self.medial_force),
+            ("lateral_force", self.lateral_force),
+            ("medial_moment", self.medial_moment),
+            ("lateral_moment", self.lateral_moment),
+            ("medial_max_pressure", self.medial_max_pressure),
+            ("lateral_max_pressure", self.lateral_max_pressure),
+        ]
+    }
+}
+
+/// Reference contact of one case: its values per peak, in the order of the table's
+/// `phases` (`~` for a peak without values).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactRef {
+    /// The paper's element count of this mesh (shown, not compared: the project counts
+    /// grid nodes).
+    pub elements: Option<u64>,
+    /// One entry per phase of the table, in order.
+    pub peaks: Vec<Option<ContactPeakRef>>,
+}
+
+/// Reference values of a `contact_at_phases` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPaper {
+    /// Where the values come from. Default "the paper".
+    #[serde(default)]
+    pub source: Option<String>,
+    /// The phases (fractions of ITS gait cycle) at which the reference took them, one
+    /// per phase of the table: the reference's k-th peak is compared with the table's
+    /// k-th phase (the gaits differ, so the phases may too). Shown, not used.
+    #[serde(default)]
+    pub phases: Option<Vec<f64>>,
+    /// Per case name.
+    #[serde(default = "BTreeMap::new")]
+    pub rows: BTreeMap<String, ContactRef>,
+}
+
+impl ContactPaper {
+    /// The source as printed.
+    pub fn source(&self) -> &str {
+        self.source.as_deref().unwrap_or("the paper")
+    }
+}
+
+/// Paper Table 5 layout: W.D. medial/lateral and V.W. for methods i–iii.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WearMethodsTable {
+    /// Caption (default: the kind's).
+    pub title: Option<String>,
+    /// Cases and their order (default: all).
+    pub cases: Option<Vec<String>>,
+    /// File name without extension (default `tableN_kind`).
+    pub id: Option<String>,
+    /// Reference values per case and method.
+    pub paper: Option<Paper<MethodsRef>>,
+}
+
+/// Fields every table has (the `vibration` table has no others).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlainTable {
     /// Caption (default: the kind's).
     pub title: Option<String>,
     /// Cases and their order (default: all).
@@ -196,6 +407,8 @@ pub struct WearTable {
     pub method: WearMethod,
     /// Parameters shown as columns before the wear (dotted names).
     pub columns: Vec<String>,
+    /// Reference values per case (of `method`).
+    pub paper: Option<Paper<WearRef>>,
 }
 
 impl Default for WearTable {
@@ -206,6 +419,7 @@ impl Default for WearTable {
             id: None,
             method: WearMethod::Iii,
             columns: Vec::new(),
+            paper: None,
         }
     }
 }
@@ -249,13 +463,23 @@ pub struct ContactTable {
     pub cases: Option<Vec<String>>,
     /// File name without extension.
     pub id: Option<String>,
-    /// Fractions of the gait cycle (the paper's two load peaks: 27.6 % and 52.21 %).
+    /// Fractions of the gait cycle at which the contact is read, in order (1st peak,
+    /// 2nd peak, ...). Default: 0.15 and 0.5, the two peaks of the applied axial load
+    /// of the built-in gait (the paper's own gait peaks at 27.6 % and 52.21 %; give its
+    /// phases in `paper.phases`).
     pub phases: Vec<f64>,
     /// Component of the contact moment. Default `x`.
     pub moment_axis: MomentAxis,
     /// Body height BH [m] for moments in %BW·BH; without it moments are in N·m.
     pub body_height_m: Option<f64>,
+    /// Reference values per case and peak.
+    pub paper: Option<ContactPaper>,
 }
+
+/// The phases of the two peaks of the applied axial load of the built-in gait
+/// (`knee_core::gait::builtin::AXIAL_BW`, sampled): the default of
+/// [`ContactTable::phases`].
+pub const BUILTIN_LOAD_PEAKS: [f64; 2] = [0.15, 0.5];
 
 impl Default for ContactTable {
     fn default() -> Self {
@@ -263,9 +487,10 @@ impl Default for ContactTable {
             title: None,
             cases: None,
             id: None,
-            phases: vec![0.276, 0.5221],
+            phases: BUILTIN_LOAD_PEAKS.to_vec(),
             moment_axis: MomentAxis::X,
             body_height_m: None,
+            paper: None,
         }
     }
 }
@@ -283,7 +508,7 @@ pub enum TableSpec {
     /// Paper Table 3: contact per condyle at phases of the cycle.
     ContactAtPhases(ContactTable),
     /// Dominant frequencies of the femur acceleration (paper §8.1, Figure 7).
-    Vibration(WearMethodsTable),
+    Vibration(PlainTable),
 }
 
 impl TableSpec {
@@ -307,7 +532,8 @@ impl TableSpec {
             (t.as_deref(), c.as_deref(), i.as_deref())
         }
         match self {
-            TableSpec::WearMethods(t) | TableSpec::Vibration(t) => f(&t.title, &t.cases, &t.id),
+            TableSpec::WearMethods(t) => f(&t.title, &t.cases, &t.id),
+            TableSpec::Vibration(t) => f(&t.title, &t.cases, &t.id),
             TableSpec::Wear(t) => f(&t.title, &t.cases, &t.id),
             TableSpec::Damage(t) => f(&t.title, &t.cases, &t.id),
             TableSpec::ContactAtPhases(t) => f(&t.title, &t.cases, &t.id),
@@ -740,6 +966,7 @@ impl Study {
             let (_, cases, id) = t.common();
             check_cases(&at, cases)?;
             check_id(&at, id)?;
+            self.check_paper(path, &at, t)?;
             match t {
                 TableSpec::Wear(w) => {
                     for (j, c) in w.columns.iter().enumerate() {
@@ -841,6 +1068,110 @@ impl Study {
                     format!("fft.max_freq_hz: {m} must be above fft.min_freq_hz"),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// Check a table's `paper:` block: every row names one of the table's cases, every
+    /// value is a finite number, and a contact table's reference phases and peaks fit
+    /// its `phases`.
+    fn check_paper(&self, path: &Path, at: &str, t: &TableSpec) -> Result<()> {
+        let (_, list, _) = t.common();
+        let selected: Vec<&str> = self.select(list).iter().map(|c| c.name.as_str()).collect();
+        let row = |name: &str| -> Result<String> {
+            let at = format!("{at}.paper.rows.{name}");
+            if selected.contains(&name) {
+                return Ok(at);
+            }
+            let msg = if self.cases.iter().any(|c| c.name == name) {
+                "the case is not one of this table's `cases`".to_string()
+            } else {
+                let near = ros::nearest_names(name, self.cases.iter().map(|c| c.name.as_str()));
+                if near.is_empty() {
+                    format!("no case named `{name}`; cases are: {}", selected.join(", "))
+                } else {
+                    format!(
+                        "no case named `{name}`; did you mean {}?",
+                        near.join(" or ")
+                    )
+                }
+            };
+            Err(file_err(path, format!("{at}: {msg}")))
+        };
+        let finite = |at: &str, values: &[(&str, Option<f64>)]| -> Result<()> {
+            for (k, v) in values {
+                if let Some(v) = v.filter(|v| !v.is_finite()) {
+                    return Err(file_err(
+                        path,
+                        format!("{at}.{k}: {v} is not a finite number"),
+                    ));
+                }
+            }
+            Ok(())
+        };
+        match t {
+            TableSpec::WearMethods(w) => {
+                for (name, r) in w.paper.iter().flat_map(|p| &p.rows) {
+                    let at = row(name)?;
+                    for m in WearMethod::ALL {
+                        if let Some(v) = r.method(m) {
+                            finite(&format!("{at}.{}", m.name()), &v.values())?;
+                        }
+                    }
+                }
+            }
+            TableSpec::Wear(w) => {
+                for (name, r) in w.paper.iter().flat_map(|p| &p.rows) {
+                    finite(&row(name)?, &r.values())?;
+                }
+            }
+            TableSpec::ContactAtPhases(c) => {
+                let Some(p) = &c.paper else {
+                    return Ok(());
+                };
+                let n = c.phases.len();
+                if let Some(ph) = &p.phases {
+                    if ph.len() != n {
+                        return Err(file_err(
+                            path,
+                            format!(
+                                "{at}.paper.phases: {} phases, the table has {n} (the k-th is \
+                                 compared with the table's k-th)",
+                                ph.len()
+                            ),
+                        ));
+                    }
+                    for (j, x) in ph.iter().enumerate() {
+                        if !(0.0..1.0).contains(x) {
+                            return Err(file_err(
+                                path,
+                                format!(
+                                    "{at}.paper.phases[{j}]: {x} is not a fraction of the cycle \
+                                     in [0, 1)"
+                                ),
+                            ));
+                        }
+                    }
+                }
+                for (name, r) in &p.rows {
+                    let at = row(name)?;
+                    if r.peaks.len() > n {
+                        return Err(file_err(
+                            path,
+                            format!(
+                                "{at}.peaks: {} peaks, the table has {n} phases",
+                                r.peaks.len()
+                            ),
+                        ));
+                    }
+                    for (k, pk) in r.peaks.iter().enumerate() {
+                        if let Some(pk) = pk {
+                            finite(&format!("{at}.peaks[{k}]"), &pk.values())?;
+                        }
+                    }
+                }
+            }
+            _ => {}
         }
         Ok(())
     }
