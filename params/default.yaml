@@ -60,7 +60,9 @@ knee_sim:
         condyle_width: 0.028             # m, Total medial–lateral width of one condyle
         distal_radius: 0.0387            # m, Distal (anterior-distal) sagittal radius
         edge_radius: 0.005               # m, Radius of the fillets at the condyle edges
-        frontal_radius: 0.06             # m, Frontal (coronal) radius of the articular crest
+        flank_offset: 0.0023             # m, Distance from the crest line inward to where the intercondylar flank leaves the crest
+        flank_radius: 0.0155             # m, Frontal radius of each condyle's inner (intercondylar) flank
+        frontal_radius: 10.0             # m, Frontal (coronal) radius of the articular crest (10 = flat)
         lowest_point_depth: 0.035        # m, Depth of the lowest points below the femur origin
         lowest_point_x: 0.0              # m, Anterior position of the lowest points in the femur frame
         posterior_arc_end: 2.792526803190927 # rad, End of the posterior arc, posterior of the lowest point
@@ -76,8 +78,11 @@ knee_sim:
         dwell_height: 0.006              # m, Height of the dwell points above the insert base
         dwell_spacing: 0.0493            # m, Medial–lateral distance between the dwell points
         dwell_x: 0.0                     # m, Anterior position of the dwell points
-        eminence_blend: 0.0005           # m, Blend length of the smooth minimum that forms the eminence
-        frontal_radius: 0.15             # m, Frontal radius of each dish
+        eminence_blend: 0.0015           # m, Blend length that rounds the ridge between the dishes, the eminence's top edges and the height cap
+        eminence_height: 0.0062          # m, Height of the eminence's top above the dishes; 0 = none
+        eminence_radius: 0.017           # m, Frontal radius of the eminence's concave flanks
+        eminence_start: 0.0188           # m, Distance from the midline at which the eminence's flanks leave the dishes
+        frontal_radius: 10.0             # m, Frontal radius of each dish (10 = flat)
         max_height: 0.0154               # m, Height cap of the top surface
         ml_width: 0.0795                 # m, Medial–lateral width of the footprint
         notch_depth: 0.01                # m, Depth of the posterior notch

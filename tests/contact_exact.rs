@@ -244,18 +244,21 @@ fn builtin_implant_rests_at_the_analytic_first_touch_height() {
     );
     assert!(rest.position.z.abs() < 2e-5, "{:?}", rest.position);
     // first touch: Y* = max over z of insert(z) − femur(z) in the frontal plane through
-    // the dwell (the sagittal curvatures bring both to their lowest there)
-    let zc = 0.5 * ins.dwell_spacing;
+    // the dwell (the sagittal curvatures bring both to their lowest there); the femur's
+    // frontal profile v(u) (u from the crest line, intercondylar side −u on the +z
+    // condyle; v ≤ 0 away from the crest) rises −v above its crest:
+    // femur(z) = −depth − v(z − z_f)
     let zf = 0.5 * f.condyle_spacing;
-    let sag = |r: f64, u: f64| r - (r * r - u * u).sqrt();
-    let _ = zc;
+    let prof = knee_core::geometry::builtin::FrontalProfile::new(f).unwrap();
+    let half = 0.5 * f.condyle_width;
     let gap = |z: f64| {
         knee_core::geometry::builtin::insert_height(ins, ins.dwell_x, z)
-            - (-f.lowest_point_depth + sag(f.frontal_radius, z - zf))
+            - (-f.lowest_point_depth - prof.v_at(z - zf))
     };
     let mut ystar = f64::MIN;
-    for k in 0..20_000 {
-        ystar = ystar.max(gap(zf - 0.01 + k as f64 * 1e-6));
+    let n = 28_000;
+    for k in 0..=n {
+        ystar = ystar.max(gap(zf - half + 2.0 * half * k as f64 / n as f64));
     }
     // the femur mesh's chords (sag ≤ geometry.mesh_tolerance = 1 µm) and the node
     // lattice (≤ 0.4 µm) put the discrete first touch slightly below the analytic one
@@ -276,11 +279,17 @@ fn builtin_implant_rests_at_the_analytic_first_touch_height() {
 
 #[test]
 fn builtin_implant_carries_the_elastic_foundation_load_of_its_radii() {
-    // Paraboloid estimate per condyle with the relative radii 1/R = 1/R_femur − 1/R_insert:
-    // the femur's sagittal radius is the distal one anterior of the lowest point and the
-    // posterior-distal one behind it, so the patch is two half-ellipses and
-    // F = (π/2)·K·δ²·√R_f·(√R_a + √R_p), K = Λ/Ξ at the contact.
-    let p = Params::default();
+    // Elastic foundation under a rigid indenter pressed δ below first touch:
+    // F = K·∬ max(0, δ − gap(x, z)) dx dz. Near the lowest point the gap separates into the
+    // sagittal paraboloid x²/(2·R) (R = 1/(1/R_femur − 1/R_insert): the femur's distal
+    // radius anterior of the lowest point, its posterior-distal one behind it) and the
+    // frontal gap g(z) = −v(z − z_f) − dish(z) of the femur's frontal profile over the
+    // flat dish, so the x integral is closed-form,
+    // F = K·(2√2/3)·(√R_a + √R_p)·∫ (δ − g(z))^{3/2} dz over g < δ,
+    // and the z integral is a quadrature of the analytic profile. Without the eminence,
+    // which the flank would also touch.
+    let mut p = Params::default();
+    p.geometry.insert.eminence_height = 0.0;
     let mut c = p.contact.clone();
     c.detection = Detection::Exact;
     let implant = knee_core::geometry::Implant::new(&p.geometry, p.body.side).unwrap();
@@ -289,7 +298,17 @@ fn builtin_implant_carries_the_elastic_foundation_load_of_its_radii() {
     let ins = &p.geometry.insert;
     let ra = 1.0 / (1.0 / f.distal_radius - 1.0 / ins.sagittal_radius);
     let rp = 1.0 / (1.0 / f.posterior_distal_radius - 1.0 / ins.sagittal_radius);
-    let rf = 1.0 / (1.0 / f.frontal_radius - 1.0 / ins.frontal_radius);
+    let prof = knee_core::geometry::builtin::FrontalProfile::new(f).unwrap();
+    let zf = 0.5 * f.condyle_spacing;
+    let half = 0.5 * f.condyle_width;
+    let lift = |z: f64| {
+        -prof.v_at(z - zf)
+            - (knee_core::geometry::builtin::insert_height(ins, ins.dwell_x, z) - ins.dwell_height)
+    };
+    let n = 28_000;
+    let dz = 2.0 * half / n as f64;
+    let zs: Vec<f64> = (0..n).map(|k| zf - half + (k as f64 + 0.5) * dz).collect();
+    let g0 = zs.iter().map(|&z| lift(z)).fold(f64::MAX, f64::min);
     let delta = 8e-5;
     let mut st = m.rest_state();
     st.position.y -= delta;
@@ -301,7 +320,11 @@ fn builtin_implant_carries_the_elastic_foundation_load_of_its_radii() {
         .map(|n| n.position.y)
         .fold(0.0, f64::max);
     let k = c.lambda() / xi;
-    let expect = 0.5 * PI * k * delta * delta * rf.sqrt() * (ra.sqrt() + rp.sqrt());
+    let line: f64 = zs
+        .iter()
+        .map(|&z| (delta - (lift(z) - g0)).max(0.0).powf(1.5) * dz)
+        .sum();
+    let expect = k * 2.0 * 2f64.sqrt() / 3.0 * (ra.sqrt() + rp.sqrt()) * line;
     for cs in &res.condyles {
         assert!(
             (cs.force.y / expect - 1.0).abs() < 0.05,

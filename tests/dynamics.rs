@@ -161,7 +161,7 @@ fn frictionless_contact_gives_zero_friction_wrench() {
 }
 
 #[test]
-fn builtin_gait_reaches_a_repeating_trajectory_within_three_cycles() {
+fn builtin_gait_reaches_a_repeating_trajectory_within_five_cycles() {
     let mut p = Params::default();
     p.contact.mesh_size = 0.0006;
     let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
@@ -172,26 +172,59 @@ fn builtin_gait_reaches_a_repeating_trajectory_within_three_cycles() {
         pose: 100.0,
         pressure: 10.0,
     };
-    run_cycles::<knee_core::Error>(&mut driver, &gait, 3, rates, &mut |_, _| Ok(())).unwrap();
+    run_cycles::<knee_core::Error>(&mut driver, &gait, 5, rates, &mut |_, _| Ok(())).unwrap();
     let c = driver.cycles();
-    assert_eq!(c.len(), 3);
-    let (d2, d3) = (
-        c[1].trajectory_change_m.unwrap(),
-        c[2].trajectory_change_m.unwrap(),
-    );
-    let (r3,) = (c[2].rotation_change_rad.unwrap(),);
-    // cycle-to-cycle change of the femur centre below 0.1 mm (of ~mm excursions) and
-    // shrinking; rotations below 0.3°
+    assert_eq!(c.len(), 5);
+    let d: Vec<f64> = c[1..]
+        .iter()
+        .map(|c| c.trajectory_change_m.unwrap())
+        .collect();
+    let r5 = c[4].rotation_change_rad.unwrap();
+    // cycle-to-cycle change of the femur centre below 50 µm (of ~mm excursions) by the
+    // fifth cycle and shrinking from cycle to cycle; rotations below 0.3°
     assert!(
-        d3 < 1e-4 && d3 < d2,
-        "trajectory change {d2:e} then {d3:e} m"
+        d[3] < 50e-6 && d.windows(2).all(|w| w[1] < w[0]),
+        "trajectory changes {d:?} m"
     );
-    assert!(r3 < 0.3f64.to_radians(), "rotation change {r3:e} rad");
+    assert!(r5 < 0.3f64.to_radians(), "rotation change {r5:e} rad");
     // and the load is carried: stance peaks of the order of the applied 2.8 BW
     let bw = 75.0 * 9.81;
-    let total = c[2].peak_medial_force_n + c[2].peak_lateral_force_n;
+    let total = c[4].peak_medial_force_n + c[4].peak_lateral_force_n;
     assert!(
         total > 2.0 * bw && total < 4.0 * bw,
         "peak contact forces {total} N"
+    );
+}
+
+/// Issue criterion (paper §8: its near-frictionless case settles to a periodic cycle):
+/// with Coulomb μ = 0.01 the femur reaches a periodic cycle — the femur-origin trajectory
+/// changes by less than 50 µm from one cycle to the next within three cycles — and the
+/// condyles carry the applied load: the sum of their peak forces is within 15 % of the
+/// applied compressive peak (no dynamic overshoot).
+#[test]
+fn low_friction_gait_is_periodic_and_its_condyles_carry_the_applied_peak() {
+    let mut p = Params::default();
+    p.contact.mesh_size = 0.0006;
+    p.friction.model = ModelName::A1;
+    p.friction.mu_c = 0.01;
+    let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
+    let mut sim = Simulation::from_params(&p).unwrap();
+    sim.rest_on_insert(&gait).unwrap();
+    let mut driver = Driver::new(sim, p.gait.cycle_duration);
+    let rates = SampleRates {
+        pose: 100.0,
+        pressure: 10.0,
+    };
+    run_cycles::<knee_core::Error>(&mut driver, &gait, 3, rates, &mut |_, _| Ok(())).unwrap();
+    let c = driver.cycles();
+    let d3 = c[2].trajectory_change_m.unwrap();
+    assert!(d3 < 50e-6, "trajectory change in cycle 3: {d3:e} m");
+    let applied = (0..2000)
+        .map(|i| -gait.at(p.gait.cycle_duration * i as f64 / 2000.0).force.y)
+        .fold(f64::MIN, f64::max);
+    let total = c[2].peak_medial_force_n + c[2].peak_lateral_force_n;
+    assert!(
+        (total / applied - 1.0).abs() < 0.15,
+        "sum of condyle peaks {total:.0} N against {applied:.0} N applied"
     );
 }

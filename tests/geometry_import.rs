@@ -228,12 +228,24 @@ fn builtin_grid_counts_and_fit_residual() {
             g.nodes.len(),
             "the built-in insert is symmetric"
         );
-        // the B-spline follows the mesh to well under a micron
-        assert!(
-            g.fit[0].rms < 1e-6 && g.node_residual_max < 5e-6,
-            "{:?}",
-            g.fit
-        );
+        // the B-spline (1 mm knots) follows the mesh to about a micron (rms)...
+        assert!(g.fit.iter().all(|f| f.rms < 2e-6), "{:?}", g.fit);
+        // ...and the nodes lie on the analytic insert surface to 2.5 µm wherever the femur
+        // bears (the dishes and the eminence's flanks, |Z| ≥ 10 mm, |X| ≤ 20 mm: the gait
+        // keeps the contact within −12…+3 mm); the rounded edges of the eminence's top (radius ≈ 2 mm,
+        // |Z| ≈ 4–8 mm, 2.6 mm from the femur at rest) and of the cap are beyond what
+        // 1 mm knots resolve, to 20 µm
+        let ins = &Params::default().geometry.insert;
+        for n in &g.nodes {
+            let p = n.position;
+            let err = (p.y - knee_core::geometry::builtin::insert_height(ins, p.x, p.z)).abs();
+            let bears = p.z.abs() >= 0.010 && p.x.abs() <= 0.020;
+            let bound = if bears { 2.5e-6 } else { 20e-6 };
+            assert!(
+                err < bound,
+                "node at {p:?} lies {err:e} m off the analytic surface"
+            );
+        }
         for n in &g.nodes {
             assert!((n.area / (h * h) - 1.0 / n.normal.y).abs() < 1e-9);
             assert!((n.thickness - n.position.y).abs() < 1e-15);
