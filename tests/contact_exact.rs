@@ -336,3 +336,47 @@ fn builtin_implant_carries_the_elastic_foundation_load_of_its_radii() {
     let (a, b) = (res.condyles[0].force.y, res.condyles[1].force.y);
     assert!((a - b).abs() < 0.01 * a, "symmetric implant: {a} vs {b}");
 }
+
+#[test]
+fn outside_lower_bound_never_exceeds_the_exact_distance_and_proves_the_side() {
+    // points around the built-in femoral component, where the contact detection asks
+    // for the bound (within a few mm of the condyles): wherever the bound claims
+    // "outside by at least b", the exact signed distance (parry3d, pseudo-normals) is
+    // positive and at least b
+    use knee_core::contact::FemurSurface;
+    let p = Params::default();
+    let femur = knee_core::geometry::builtin::femur_mesh(&p.geometry.femur, 1e-6);
+    let s = knee_core::contact::MeshSurface::new(&femur).unwrap();
+    let b = s.bounds();
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut proved, mut inside_seen) = (0, 0);
+    for _ in 0..20_000 {
+        let q = Point3::new(
+            b.min.x + next() * (b.max.x - b.min.x),
+            b.min.y - 0.004 + next() * 0.02,
+            b.min.z + next() * (b.max.z - b.min.z),
+        );
+        let Some((d, _)) = s.signed_distance(&q, 1.0) else {
+            continue;
+        };
+        if d < 0.0 {
+            inside_seen += 1;
+        }
+        let ob = s.outside_lower_bound(&q);
+        if ob > 0.0 {
+            proved += 1;
+            assert!(d >= ob - 1e-9, "bound {ob} above the distance {d} at {q:?}");
+        }
+    }
+    // the bound is not vacuous, and the sample reaches inside the shell too
+    assert!(
+        proved > 2_000 && inside_seen > 100,
+        "{proved} proved, {inside_seen} inside"
+    );
+}

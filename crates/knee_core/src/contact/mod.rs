@@ -814,8 +814,8 @@ impl ContactModel {
         let mut next_d = std::mem::take(&mut s.next_dist);
         let tested = match level {
             Some((0, delta)) => {
-                let band = std::mem::take(&mut s.bands[0]);
-                let cache = Some((band.dist.as_slice(), delta));
+                let mut band = std::mem::take(&mut s.bands[0]);
+                let cache = Some((band.dist.as_mut_slice(), delta));
                 self.scan(
                     state,
                     &band.nodes,
@@ -832,12 +832,12 @@ impl ContactModel {
             Some((k, delta)) => {
                 // rebuild the lists inside level k from it
                 s.stats.band_rebuilds += 1;
-                let band = std::mem::take(&mut s.bands[k]);
+                let mut band = std::mem::take(&mut s.bands[k]);
                 for (l, d) in next.iter_mut().zip(next_d.iter_mut()).take(k) {
                     l.clear();
                     d.clear();
                 }
-                let cache = Some((band.dist.as_slice(), delta));
+                let cache = Some((band.dist.as_mut_slice(), delta));
                 let w = self.widths[k - 1];
                 self.scan(
                     state,
@@ -948,7 +948,7 @@ impl ContactModel {
         state: &FemurState,
         nodes: &[u32],
         soa: &simd::Soa,
-        cache: Option<(&[f32], f64)>,
+        mut cache: Option<(&mut [f32], f64)>,
         threshold: f64,
         into: &mut [Vec<u32>],
         into_d: &mut [Vec<f32>],
@@ -995,7 +995,7 @@ impl ContactModel {
                         // bound alone places it in the lists (D ≥ bound: a superset) and
                         // it is no contact; nearer, the exact distance decides.
                         let want = threshold + BAND_SLACK;
-                        if let Some((dist, delta)) = cache {
+                        if let Some((dist, delta)) = cache.as_ref() {
                             // the distance cannot have dropped by more than δ since (the
                             // slack covers a first-order map value recorded at the build)
                             let lo = dist[k] as f64 - delta - BAND_SLACK;
@@ -1010,13 +1010,40 @@ impl ContactModel {
                         let p = state.to_femur(&self.grid.nodes[i as usize].position);
                         let cap = want.max(self.max_penetration);
                         let lb = self.surface.distance_lower_bound(&p, cap);
-                        if lb > cap {
-                            continue;
-                        }
-                        if lb > self.max_penetration {
+                        // what is learnt now about the distance, d ≥ known, goes back into
+                        // the list's cache as known − δ (δ the motion since the list was
+                        // built): at a later pose, d ≥ known − (δ + δ_later), so the
+                        // cache stays a lower bound and the node is not queried again
+                        // until the list is rebuilt
+                        let known = if lb > cap {
+                            lb
+                        } else if lb > self.max_penetration {
                             record(i, lb, &mut s.hits, None);
-                        } else if let Some((d, n)) = self.exact_query(&p, threshold, &mut s.stats) {
-                            record(i, d, &mut s.hits, Some(n));
+                            lb
+                        } else {
+                            // nearer: a bound that proves the node outside spares the
+                            // exact query when it keeps the node out of contact
+                            let ob = self.surface.outside_lower_bound(&p);
+                            if ob > want {
+                                ob
+                            } else if ob > BAND_SLACK {
+                                record(i, ob, &mut s.hits, None);
+                                ob
+                            } else {
+                                match self.exact_distance(&p, threshold, &mut s.stats) {
+                                    Ok((d, n)) => {
+                                        if d <= threshold {
+                                            record(i, d, &mut s.hits, Some(n));
+                                        }
+                                        d
+                                    }
+                                    Err(reach) => reach,
+                                }
+                            }
+                        };
+                        if let Some((dist, delta)) = cache.as_mut() {
+                            let v = ((known - *delta - 1e-9) as f32).max(dist[k]);
+                            dist[k] = v;
                         }
                         continue;
                     }
@@ -1085,6 +1112,19 @@ impl ContactModel {
     }
 
     /// Exact signed distance at femur-frame `p` if within `threshold` (else None).
+    /// The exact signed distance and normal at `p` if the surface is within the search
+    /// radius of [`Self::exact_query`], else `Err(radius)` (the distance exceeds it).
+    fn exact_distance(
+        &self,
+        p: &Point3<f64>,
+        threshold: f64,
+        stats: &mut DetectionStats,
+    ) -> std::result::Result<(f64, Vector3<f64>), f64> {
+        stats.exact_queries += 1;
+        let reach = (threshold.max(0.0) + BAND_SLACK).max(self.max_penetration);
+        self.surface.signed_distance(p, reach).ok_or(reach)
+    }
+
     fn exact_query(
         &self,
         p: &Point3<f64>,

@@ -8,7 +8,7 @@
 //! `p − D·n` and `∇D = n`.
 
 use nalgebra::{Point3, Vector3};
-use parry3d_f64::query::{PointQuery, PointQueryWithLocation};
+use parry3d_f64::query::PointQueryWithLocation;
 use parry3d_f64::shape::TriMesh;
 
 use crate::geometry::{Bounds, Mesh};
@@ -24,6 +24,12 @@ pub trait FemurSurface: Send + Sync {
     /// A cheap lower bound of `|D|` at `p` [m] (0 if unknown), for culling; it may stop
     /// improving the bound once it exceeds `want`.
     fn distance_lower_bound(&self, _p: &Point3<f64>, _want: f64) -> f64 {
+        0.0
+    }
+
+    /// A cheap lower bound of `D` at `p` that also proves p outside [m]: a value > 0
+    /// means p lies outside the femur, at least that far from its surface; 0 if unknown.
+    fn outside_lower_bound(&self, _p: &Point3<f64>) -> f64 {
         0.0
     }
 
@@ -92,6 +98,10 @@ impl FemurSurface for MeshSurface {
         self.lb.lower_bound(p, want)
     }
 
+    fn outside_lower_bound(&self, p: &Point3<f64>) -> f64 {
+        self.lb.outside_bound(p)
+    }
+
     fn bounds(&self) -> Bounds {
         self.bounds
     }
@@ -110,13 +120,18 @@ impl FemurSurface for MeshSurface {
 /// Lower bounds of the unsigned distance to a mesh from a coarse grid of exact distances
 /// at the grid's vertices: the distance is 1-Lipschitz, so for a point p in a cell,
 /// `d(p) ≥ max over the cell's corners c of (d(c) − |p − c|)`. Outside the grid the
-/// distance to the grid box is a bound (the mesh lies inside it).
+/// distance to the grid box is a bound (the mesh lies inside it). Each vertex also
+/// keeps its side (inside or outside the closed mesh, from the pseudo-normals): a p
+/// within d(c) of an outside corner c lies in a ball free of the surface, so on c's
+/// side, outside, at least d(c) − |p − c| from the surface.
 struct LowerBoundGrid {
     origin: Point3<f64>,
     cell: f64,
     /// Vertices per axis.
     n: [usize; 3],
     d: Vec<f32>,
+    /// Per vertex: outside the closed mesh.
+    outside: Vec<bool>,
     outer: Bounds,
 }
 
@@ -130,13 +145,17 @@ impl LowerBoundGrid {
             (ext.z / cell).ceil() as usize + 1,
         ];
         let mut d = Vec::with_capacity(n[0] * n[1] * n[2]);
+        let mut outside = Vec::with_capacity(n[0] * n[1] * n[2]);
         for i in 0..n[0] {
             for j in 0..n[1] {
                 for k in 0..n[2] {
-                    let c = origin + Vector3::new(i as f64, j as f64, k as f64) * cell;
-                    let dist = tm.distance_to_local_point(&na_p(&c), false);
+                    let c = na_p(&(origin + Vector3::new(i as f64, j as f64, k as f64) * cell));
+                    // (the located projection decides the side by the pseudo-normals)
+                    let (proj, _) = tm.project_local_point_and_get_location(&c, false);
+                    let dist = (c - proj.point).norm();
                     // rounded down to f32 so it stays a lower bound
                     d.push((dist as f32) * 0.999_99);
+                    outside.push(!proj.is_inside);
                 }
             }
         }
@@ -154,8 +173,43 @@ impl LowerBoundGrid {
             cell,
             n,
             d,
+            outside,
             outer,
         }
+    }
+
+    /// The cell of `p` (its lowest corner's indices), if p is inside the grid.
+    fn cell_of(&self, p: &Point3<f64>) -> (usize, usize, usize, Vector3<f64>) {
+        let f = (p - self.origin) / self.cell;
+        // for v ≥ 0 the cast truncates, which is floor (and without SSE4.1 `floor` is a
+        // libm call); negative and NaN v give 0 either way
+        let idx = |v: f64, n: usize| (v.max(0.0) as usize).min(n - 2);
+        (
+            idx(f.x, self.n[0]),
+            idx(f.y, self.n[1]),
+            idx(f.z, self.n[2]),
+            f,
+        )
+    }
+
+    /// A signed lower bound: > 0 proves p outside, at least that far from the surface.
+    fn outside_bound(&self, p: &Point3<f64>) -> f64 {
+        let out = self.outer.distance(p);
+        if out > 0.0 {
+            return out;
+        }
+        let (i, j, k, _) = self.cell_of(p);
+        let mut lb: f64 = 0.0;
+        for c in 0..8 {
+            let (a, b, e) = (i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
+            let v = (a * self.n[1] + b) * self.n[2] + e;
+            if !self.outside[v] {
+                continue;
+            }
+            let corner = self.origin + Vector3::new(a as f64, b as f64, e as f64) * self.cell;
+            lb = lb.max(self.d[v] as f64 - (p - corner).norm());
+        }
+        lb
     }
 
     fn lower_bound(&self, p: &Point3<f64>, want: f64) -> f64 {
@@ -163,15 +217,7 @@ impl LowerBoundGrid {
         if out > 0.0 {
             return out;
         }
-        let f = (p - self.origin) / self.cell;
-        // for v ≥ 0 the cast truncates, which is floor (and without SSE4.1 `floor` is a
-        // libm call); negative and NaN v give 0 either way
-        let idx = |v: f64, n: usize| (v.max(0.0) as usize).min(n - 2);
-        let (i, j, k) = (
-            idx(f.x, self.n[0]),
-            idx(f.y, self.n[1]),
-            idx(f.z, self.n[2]),
-        );
+        let (i, j, k, f) = self.cell_of(p);
         let bound = |c: usize| {
             let (a, b, e) = (i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1));
             let dc = self.d[(a * self.n[1] + b) * self.n[2] + e] as f64;
