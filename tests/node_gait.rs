@@ -156,6 +156,28 @@ fn gait_bag_and_csv_give_the_same_feed() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("holds 0 messages on /knee/flexion_angle"), "{e}");
+    // flexion without load is refused (it ran with zero load, silently, before)
+    let flex_only = dir.join("flexion_only.mcap");
+    let rec = Recorder::create(&flex_only, RecordOptions::default()).unwrap();
+    let ch = rec.channel::<Float64>(FLEXION, Qos::ros_default()).unwrap();
+    for k in 0..10u64 {
+        rec.write(
+            &ch,
+            k * 10_000_000,
+            &Float64 {
+                data: 0.1 * k as f64,
+            },
+        )
+        .unwrap();
+    }
+    rec.close().unwrap();
+    let e = read_gait(&flex_only, &exact, FLEXION, LOAD)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no load messages on /knee/femur_load") && e.contains("10 flexion messages"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

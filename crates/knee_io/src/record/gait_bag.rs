@@ -3,8 +3,9 @@
 //!
 //! Time base: a message's log time, relative to the first input message of the bag
 //! (so a bag recorded from a live system, with epoch stamps, starts at t = 0). Flexion
-//! samples define the gait's sample times; the load is interpolated linearly onto them
-//! (a bag with no load topic gives zero load, with a note in the gait's description).
+//! samples define the gait's sample times; the load is interpolated linearly onto them.
+//! A bag without load messages is refused: a knee without load is not a gait, and
+//! running it silently with zero load would lose the input without a word.
 
 use std::path::Path;
 
@@ -66,26 +67,35 @@ pub fn read_gait(
             ),
         ));
     }
+    if load.is_empty() {
+        return Err(Error::gait(
+            path.display().to_string(),
+            0,
+            load_topic,
+            format!(
+                "holds {} flexion messages on {flexion_topic} but no load messages on {load_topic} \
+                 (geometry_msgs/msg/WrenchStamped); a gait needs both (`knee_sim info` lists the \
+                 bag's topics)",
+                flex.len()
+            ),
+        ));
+    }
     flex.sort_by_key(|s| s.0);
     load.sort_by_key(|s| s.0);
-    let t0 = flex[0].0.min(load.first().map_or(u64::MAX, |l| l.0));
+    let t0 = flex[0].0.min(load[0].0);
     let mut s = GaitSamples::default();
     let mut j = 0;
     for &(t, phi) in &flex {
-        let l = if load.is_empty() {
-            [0.0; 6]
-        } else {
-            while j + 1 < load.len() && load[j + 1].0 <= t {
-                j += 1;
+        while j + 1 < load.len() && load[j + 1].0 <= t {
+            j += 1;
+        }
+        let (ta, a) = load[j];
+        let l = match load.get(j + 1) {
+            Some(&(tb, b)) if t > ta => {
+                let w = (t - ta) as f64 / (tb - ta) as f64;
+                std::array::from_fn(|c| a[c] + w.clamp(0.0, 1.0) * (b[c] - a[c]))
             }
-            let (ta, a) = load[j];
-            match load.get(j + 1) {
-                Some(&(tb, b)) if t > ta => {
-                    let w = (t - ta) as f64 / (tb - ta) as f64;
-                    std::array::from_fn(|c| a[c] + w.clamp(0.0, 1.0) * (b[c] - a[c]))
-                }
-                _ => a,
-            }
+            _ => a,
         };
         let ts = (t - t0) as f64 * 1e-9;
         if s.time.last().is_some_and(|&last| ts <= last) {
@@ -95,15 +105,12 @@ pub fn read_gait(
         s.flexion.push(phi);
         s.load.push(l);
     }
-    let mut source = format!(
+    let source = format!(
         "gait bag {} ({} flexion samples on {flexion_topic}, {} loads on {load_topic})",
         path.display(),
         flex.len(),
         load.len()
     );
-    if load.is_empty() {
-        source.push_str("; no load messages: load taken as zero");
-    }
     Ok(Gait::from_samples(s, opts, source)?)
 }
 
