@@ -219,3 +219,44 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
     assert_eq!(rec2["indexed"].as_array().unwrap()[..], att[..1], "{rec2}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_recording_that_dropped_messages_fails_and_says_how_many() {
+    // a one-message queue cannot hold the bursts of a sample instant (pose, twist, tf,
+    // inputs at once), so the writer drops; the run must not pass for complete
+    let dir = support::scratch("simulate", "dropped");
+    let (out, summary) = (dir.join("run.mcap"), dir.join("run.json"));
+    let (code, _, err) = knee_sim_status(&[
+        "simulate",
+        "-q",
+        "--cycles",
+        "1",
+        "-p",
+        "contact.mesh_size:=0.0006",
+        "-p",
+        "record.queue_capacity:=1",
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let (messages, dropped) = (
+        s["record"]["messages"].as_u64().unwrap(),
+        s["record"]["dropped"].as_u64().unwrap(),
+    );
+    assert!(dropped > 0, "no drop with a one-message queue: {s}");
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "{dropped} of {} messages were dropped",
+            messages + dropped
+        )) && err.contains("record.queue_capacity"),
+        "{err}"
+    );
+    // the summary's count is what the file holds
+    let in_file = Reader::open(&out).unwrap().count() as u64;
+    assert_eq!(in_file, messages);
+    let _ = std::fs::remove_dir_all(&dir);
+}

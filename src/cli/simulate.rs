@@ -144,7 +144,17 @@ impl SimulateArgs {
         if let Some(rec) = recorder {
             stats = Some(rec.close()?);
         }
-        let summary = summary_json(&params, &driver, &gait, sim_s, wall_s, &result);
+        let mut summary = summary_json(&params, &driver, &gait, sim_s, wall_s, &result);
+        if let (Some(st), Some(obj)) = (&stats, summary.as_object_mut()) {
+            obj.insert(
+                "record".into(),
+                json!({
+                    "file": st.file.display().to_string(),
+                    "messages": st.messages,
+                    "dropped": st.dropped,
+                }),
+            );
+        }
         if let Some(p) = &self.summary {
             std::fs::write(p, serde_json::to_string_pretty(&summary)? + "\n")
                 .map_err(|e| knee_io::Error::io(p, e))?;
@@ -160,10 +170,31 @@ impl SimulateArgs {
             st.evaluations as f64 / sim_s.max(1e-12),
             wall_s / (st.evaluations.max(1) as f64) * 1e6,
             stats
+                .as_ref()
                 .map(|s| format!(", {} messages recorded", s.messages))
                 .unwrap_or_default()
         );
         result?;
+        if let Some(st) = stats.filter(|s| s.dropped > 0) {
+            let lost: Vec<String> = st
+                .topics
+                .iter()
+                .filter(|t| t.dropped > 0)
+                .map(|t| format!("{} {}", t.topic, t.dropped))
+                .collect();
+            return Err(knee_io::Error::Record {
+                path: st.file.display().to_string(),
+                message: format!(
+                    "incomplete: {} of {} messages were dropped because the writer's queue \
+                     (record.queue_capacity = {}) was full ({}); raise record.queue_capacity",
+                    st.dropped,
+                    st.messages + st.dropped,
+                    params.record.queue_capacity,
+                    lost.join(", ")
+                ),
+            }
+            .into());
+        }
         Ok(())
     }
 }
