@@ -633,6 +633,47 @@ fn info_command() {
     assert!(out.contains("kept") && out.contains("dropped"), "{out}");
     let (code, _, _) = knee_sim_status(&["info", fixed.to_str().unwrap()]);
     assert_eq!(code, 0);
+    // an existing --out is kept unless --force
+    let before = std::fs::read(&fixed).unwrap();
+    let (code, _, err) =
+        knee_sim_status(&["info", "--recover", c, "--out", fixed.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("exists") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(&fixed).unwrap(), before);
+    let (code, _, err) = knee_sim_status(&[
+        "info",
+        "--recover",
+        c,
+        "--out",
+        fixed.to_str().unwrap(),
+        "--force",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // --out never names the damaged input, under any name: ./, absolute, symbolic and
+    // hard links (even with --force); the input is left as it was
+    let cut_bytes = std::fs::read(&cut).unwrap();
+    let sym = dir.join("sym.mcap");
+    let hard = dir.join("hard.mcap");
+    std::os::unix::fs::symlink(&cut, &sym).unwrap();
+    std::fs::hard_link(&cut, &hard).unwrap();
+    let dotted = dir.join(".").join("cut.mcap");
+    let absolute = std::fs::canonicalize(&cut).unwrap();
+    for alias in [&sym, &hard, &dotted, &absolute] {
+        let (code, _, err) = knee_sim_status(&[
+            "info",
+            "--recover",
+            c,
+            "--out",
+            alias.to_str().unwrap(),
+            "--force",
+        ]);
+        assert_eq!(code, 2, "{alias:?}: {err}");
+        assert!(err.contains("is the damaged input"), "{err}");
+        assert_eq!(std::fs::read(&cut).unwrap(), cut_bytes, "{alias:?}");
+    }
+    // and the library refuses it too
+    assert!(record::recover(&cut, &hard).is_err());
+    assert_eq!(std::fs::read(&cut).unwrap(), cut_bytes);
 
     let text = dir.join("gait.csv");
     std::fs::write(&text, "time,flexion\n").unwrap();

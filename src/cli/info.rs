@@ -29,9 +29,13 @@ pub struct InfoArgs {
     /// Rewrite the readable part of a damaged FILE (an .mcap file) into --out.
     #[arg(long)]
     pub recover: bool,
-    /// Output of --recover [default: FILE's name with .recovered.mcap].
+    /// Output of --recover [default: FILE's name with .recovered.mcap]. Never FILE
+    /// itself (under any name or link); an existing file only with --force.
     #[arg(long, value_name = "GOOD.mcap", requires = "recover")]
     pub out: Option<PathBuf>,
+    /// Let --recover replace an existing --out file.
+    #[arg(long, requires = "recover")]
+    pub force: bool,
 }
 
 impl InfoArgs {
@@ -69,8 +73,20 @@ impl InfoArgs {
                 .unwrap_or_else(|| "recovered".into());
             self.file.with_file_name(format!("{stem}.recovered.mcap"))
         });
-        if out == self.file {
-            return Err(UsageError("--out must differ from the damaged input".into()).into());
+        if out == self.file || knee_io::record::same_file(&out, &self.file) {
+            return Err(UsageError(format!(
+                "--out {} is the damaged input {} itself; give another file",
+                out.display(),
+                self.file.display()
+            ))
+            .into());
+        }
+        if out.exists() && !self.force {
+            return Err(UsageError(format!(
+                "--out {} exists; pass --force to replace it",
+                out.display()
+            ))
+            .into());
         }
         let report = knee_io::record::recover(&self.file, &out)?;
         if self.json {

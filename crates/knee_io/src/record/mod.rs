@@ -34,7 +34,7 @@ pub use bag::{
 };
 pub use info::{format_time, human_size, info, AttachmentInfo, BagInfo, TopicInfo};
 pub use reader::{ChannelInfo, RawMessage, Reader, SchemaInfo};
-pub use recover::{recover, Dropped, RecoverReport};
+pub use recover::{recover, same_file, Dropped, RecoverReport};
 pub use scan::MAGIC;
 pub use stats::{RecordStats, TopicStats};
 pub use table::TableRecorder;

@@ -163,14 +163,38 @@ enum Item {
 
 type Pending = Vec<Item>;
 
-/// Rewrite the readable part of `input` into a valid MCAP file `output`.
+/// Whether `a` and `b` name the same existing file (same device and inode: also through
+/// `./`, an absolute path, a symbolic or a hard link).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
+    }
+}
+
+/// Rewrite the readable part of `input` into a valid MCAP file `output` (replaced if it
+/// exists; refused if it is `input` itself under any name, see [`same_file`]).
 pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<RecoverReport> {
     let input = input.as_ref();
     let output = output.as_ref();
-    if input == output {
+    if input == output || same_file(input, output) {
         return Err(Error::Record {
             path: output.display().to_string(),
-            message: "--out must differ from the damaged input".into(),
+            message: format!(
+                "is the damaged input {} itself; --out must be another file",
+                input.display()
+            ),
         });
     }
     let mut s = open_scanner(input)?;
