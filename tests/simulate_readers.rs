@@ -260,3 +260,32 @@ fn a_recording_that_dropped_messages_fails_and_says_how_many() {
     assert_eq!(in_file, messages);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn wear_attachments_are_written_only_when_wear_is_on() {
+    // knee_sim's own reader lists the attachments (`info --json`); one per completed
+    // cycle with wear on, none with wear.enabled false (all-zero accumulators, 1.4 MB
+    // per cycle at 0.4 mm, were written before)
+    let dir = support::scratch("simulate", "wear_off");
+    let attachments = |wear: &str| {
+        let out = dir.join(format!("run_{wear}.mcap"));
+        knee_sim(&[
+            "simulate",
+            "-q",
+            "--cycles",
+            "1",
+            "-p",
+            "contact.mesh_size:=0.0006",
+            "-p",
+            &format!("wear.enabled:={wear}"),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let v: serde_json::Value =
+            serde_json::from_str(&knee_sim(&["info", out.to_str().unwrap(), "--json"])).unwrap();
+        v["attachments"].as_array().unwrap().len()
+    };
+    assert_eq!(attachments("true"), 1);
+    assert_eq!(attachments("false"), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}

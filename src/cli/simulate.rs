@@ -78,8 +78,12 @@ fn record_sample(
                 let nodes = &d.sim.wear_nodes;
                 let w = WearSnapshot::new(d.sim.model.params.wear.cycles, nodes, &c.damage);
                 table.emit(r, &Event::Wear(&w), ns)?;
-                let (t0, t1) = c.span;
-                record_wear_cycle(r, c.summary.index, t0, t1, nodes, &c.wear)?;
+                // the per-cycle accumulators (what `knee_sim wear` reads) only when
+                // there is wear to store: with wear.enabled false they are all zero
+                if d.sim.model.params.wear.enabled {
+                    let (t0, t1) = c.span;
+                    record_wear_cycle(r, c.summary.index, t0, t1, nodes, &c.wear)?;
+                }
             }
         }
     }
