@@ -153,3 +153,26 @@ fn replay_reaches_a_cyclone_subscriber_with_recorded_timing() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = Duration::ZERO;
 }
+
+#[test]
+fn a_start_offset_past_the_bag_is_refused_before_anything_is_published() {
+    // it played nothing and exited 0 before; now the offset is checked against the
+    // messages' span before a participant exists (the guard: in case it did not)
+    if !netns::test_guard("a_start_offset_past_the_bag_is_refused_before_anything_is_published") {
+        return;
+    }
+    let dir = support::scratch("replay", "offset");
+    let bag = dir.join("in.mcap");
+    write_bag(&bag);
+    let b = bag.to_str().unwrap();
+    for offset in ["1000", "-1"] {
+        let arg = format!("--start-offset={offset}");
+        let (code, _, err) = support::knee_sim_status(&["replay", b, &arg]);
+        assert_eq!(code, 2, "--start-offset {offset}: {err}");
+        assert!(
+            err.contains(&format!("--start-offset {offset} s: allowed 0 to")),
+            "{err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -196,6 +196,15 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
             }
         )));
     }
+    let span = (msgs[msgs.len() - 1].log_time - msgs[0].log_time) as f64 * 1e-9;
+    if !(opts.start_offset >= 0.0 && opts.start_offset <= span) {
+        return Err(NodeError::Config(format!(
+            "--start-offset {} s: allowed 0 to {span:.3} s, the span of the messages to replay \
+             in {}",
+            opts.start_offset,
+            path.display()
+        )));
+    }
     let names =
         Names::new(&opts.namespace, &opts.node_name, &opts.remaps).map_err(NodeError::Config)?;
 
