@@ -71,6 +71,9 @@ fn builtin_profile_round_trips_through_csv() {
     assert_eq!(text.lines().count(), 1 + g.samples().len());
     let back = Gait::parse_csv(&text, "walk.csv", &exact_cyclic()).unwrap();
     assert_eq!(back.samples(), g.samples(), "bitwise identical samples");
+    // a byte-order mark (as spreadsheet exports write) reads the same; it was refused
+    let bom = Gait::parse_csv(&format!("\u{feff}{text}"), "walk.csv", &exact_cyclic()).unwrap();
+    assert_eq!(bom.samples(), g.samples());
     for i in 0..=2200 {
         let t = i as f64 * 1e-3;
         assert_eq!(back.at(t), g.at(t));

@@ -473,6 +473,8 @@ impl Gait {
     /// Lines starting with `#` and blank lines are skipped but counted, so error rows
     /// are the file's line numbers.
     pub fn parse_csv(text: &str, path: &str, opts: &GaitOptions) -> Result<Gait> {
+        // a UTF-8 byte-order mark (spreadsheet exports write one) is not part of the header
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         csv::parse(text, path)?.into_gait(opts, format!("CSV file {path}"))
     }
 
