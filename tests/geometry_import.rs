@@ -325,3 +325,43 @@ fn frame_and_unit_parameters_parse_by_their_documented_names() {
     );
     assert!(p.with("geometry.stl_units", v("inch")).is_err());
 }
+
+#[test]
+fn an_insert_top_just_below_the_base_is_reported_with_its_depth() {
+    // a slab whose top lies 2 µm below the insert base: the message gave
+    // "-0.0000 m below" before; now it gives the depth
+    let d = tmpdir("below");
+    let good = d.join("femur.stl");
+    let g = Params::default().geometry;
+    let (femur, _) = geometry::builtin_solids(&g);
+    stl::write_binary(&good, "femur", femur.facets()).unwrap();
+    let (a, top, bottom) = (0.02, -2e-6, -0.01);
+    let c = |x: f64, y: f64, z: f64| Point3::new(x, y, z);
+    let (p000, p100, p110, p010) = (
+        c(-a, bottom, -a),
+        c(a, bottom, -a),
+        c(a, bottom, a),
+        c(-a, bottom, a),
+    );
+    let (q000, q100, q110, q010) = (c(-a, top, -a), c(a, top, -a), c(a, top, a), c(-a, top, a));
+    let facets = vec![
+        [q000, q010, q110],
+        [q000, q110, q100], // top, normal +y
+        [p000, p100, p110],
+        [p000, p110, p010], // bottom, normal −y
+        [p000, q000, q100],
+        [p000, q100, p100], // z = −a
+        [p010, p110, q110],
+        [p010, q110, q010], // z = +a
+        [p000, p010, q010],
+        [p000, q010, q000], // x = −a
+        [p100, q100, q110],
+        [p100, q110, p110], // x = +a
+    ];
+    let slab = d.join("slab.stl");
+    stl::write_binary(&slab, "slab", facets.into_iter()).unwrap();
+    let imp = implant(&with_stls(&good, &slab)).unwrap();
+    let m = geo_message(imp.bearing_grid(0.0006, 0.001).unwrap_err());
+    assert!(m.contains("lies 2.000e-6 m below the insert base"), "{m}");
+    std::fs::remove_dir_all(&d).ok();
+}

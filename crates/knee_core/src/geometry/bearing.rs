@@ -190,9 +190,16 @@ impl BearingGrid {
                 let g = (1.0 + yx * yx + yz * yz).sqrt();
                 let thickness = y - opt.base_y;
                 if thickness.is_nan() || thickness <= 0.0 {
+                    let where_ = if thickness.is_nan() {
+                        "has no height (the fit is not a number there)".to_string()
+                    } else if thickness == 0.0 {
+                        "lies on the insert base".to_string()
+                    } else {
+                        format!("lies {:.3e} m below the insert base", -thickness)
+                    };
                     return Err(geo(format!(
-                        "the bearing surface at X = {x:.4} m, Z = {z:.4} m lies {:.4} m below the insert base (Y = {}); the insert must sit on the global XZ plane",
-                        -thickness, opt.base_y
+                        "the bearing surface at X = {x:.4} m, Z = {z:.4} m {where_} (Y = {}); the insert must sit on the global XZ plane, above it",
+                        opt.base_y
                     )));
                 }
                 lists[c].push(BearingNode {
