@@ -154,6 +154,38 @@ fn out_of_range_value_names_the_range() {
 }
 
 #[test]
+fn a_key_given_nested_and_dotted_in_one_section_is_refused() {
+    // it was last-wins, silently
+    let r = load_text(
+        "knee_sim:\n  ros__parameters:\n    friction:\n      mu_c: 0.1\n    friction.mu_c: 0.2\n",
+        &[],
+    );
+    let msg = r.unwrap_err().to_string();
+    assert!(
+        msg.contains("`friction.mu_c` is given twice in `knee_sim`"),
+        "{msg}"
+    );
+    // across sections and files the later one wins, as in ROS 2
+    let p = load_text(
+        "/**:\n  ros__parameters:\n    friction.mu_c: 0.1\nknee_sim:\n  ros__parameters:\n    friction.mu_c: 0.2\n",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(p.sim.friction.mu_c, 0.2);
+}
+
+#[test]
+fn an_inverted_range_names_both_ends() {
+    // flexion_min above the default flexion_max blamed flexion_max, which was not set
+    let (key, msg) = param_err(load_text("", &["geometry.flexion_min:=3.0"]));
+    assert_eq!(key, "geometry.flexion_min");
+    assert!(
+        msg.contains("geometry.flexion_max = 2.45") && msg.contains("flexion_min ≤ flexion_max"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn wrong_type_and_bad_enum_value_say_what_is_allowed() {
     let (key, msg) = param_err(load_text("", &["friction.mu_c:=abc"]));
     assert_eq!(key, "friction.mu_c");
@@ -165,6 +197,20 @@ fn wrong_type_and_bad_enum_value_say_what_is_allowed() {
         msg.contains("Z9") && msg.contains("allowed") && msg.contains("A1"),
         "{msg}"
     );
+
+    // beyond the range of a double: said so, not "got a string"
+    let (key, msg) = param_err(load_text("", &["friction.mu_c:=1e400"]));
+    assert_eq!(key, "friction.mu_c");
+    assert!(
+        msg.contains("1e400 is beyond the range of a double"),
+        "{msg}"
+    );
+    let (key, msg) = param_err(load_text(
+        "knee_sim:\n  ros__parameters:\n    friction.mu_c: -1e400\n",
+        &[],
+    ));
+    assert_eq!(key, "friction.mu_c");
+    assert!(msg.contains("beyond the range of a double"), "{msg}");
 
     let (key, msg) = param_err(load_text("", &["use_sim_time:=3.5"]));
     assert_eq!(key, "use_sim_time");

@@ -159,7 +159,19 @@ impl Section for GeometryParams {
         check::in_range(&k("smoothing_lambda"), self.smoothing_lambda, 0.0, 1.0)?;
         check::in_range(&k("smoothing_mu"), self.smoothing_mu, -1.0, 0.0)?;
         check::in_range(&k("flexion_min"), self.flexion_min, -1.6, 3.2)?;
-        check::in_range(&k("flexion_max"), self.flexion_max, self.flexion_min, 3.2)?;
+        check::in_range(&k("flexion_max"), self.flexion_max, -1.6, 3.2)?;
+        if self.flexion_min > self.flexion_max {
+            // either may be the one set: name both
+            return Err(crate::Error::param(
+                k("flexion_min"),
+                format!(
+                    "{} is above {} = {}; the range needs flexion_min ≤ flexion_max",
+                    self.flexion_min,
+                    k("flexion_max"),
+                    self.flexion_max
+                ),
+            ));
+        }
         check::in_range(&k("knot_spacing"), self.knot_spacing, 2e-4, 0.02)?;
         check::in_range(&k("mesh_tolerance"), self.mesh_tolerance, 1e-8, 1e-4)?;
         self.femur.validate(&k("femur"))?;

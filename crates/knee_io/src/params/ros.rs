@@ -62,6 +62,35 @@ fn flatten_into(prefix: &str, v: &Value, out: &mut BTreeMap<String, Value>) {
     }
 }
 
+/// The first dotted key that `v` sets twice (e.g. `friction: {mu_c: …}` and
+/// `friction.mu_c: …` in one section), if any.
+fn key_set_twice(v: &Value) -> Option<String> {
+    fn walk(
+        prefix: &str,
+        v: &Value,
+        seen: &mut std::collections::BTreeSet<String>,
+    ) -> Option<String> {
+        match v {
+            Value::Mapping(m) if !m.is_empty() || prefix.is_empty() => {
+                for (k, val) in m {
+                    let k = scalar_text(k);
+                    let key = if prefix.is_empty() {
+                        k
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    if let Some(d) = walk(&key, val, seen) {
+                        return Some(d);
+                    }
+                }
+                None
+            }
+            _ => (!seen.insert(prefix.to_string())).then(|| prefix.to_string()),
+        }
+    }
+    walk("", v, &mut std::collections::BTreeSet::new())
+}
+
 fn scalar_text(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
@@ -133,6 +162,12 @@ pub fn entries_from_yaml(text: &str, origin: &Path, node: &str) -> Result<Vec<En
                 keys.join(", ")
             )));
         };
+        if let Some(key) = key_set_twice(params) {
+            return Err(file_err(format!(
+                "`{key}` is given twice in `{name}` (nested and as a dotted name, or both \
+                 dotted); give it once"
+            )));
+        }
         for (key, val) in flatten_value(params) {
             if key.is_empty() {
                 continue;
@@ -258,6 +293,19 @@ fn coerce(key: &str, default: &Value, value: Value) -> Result<Value> {
                 return Ok(Value::Number(serde_yaml_ng::Number::from(x)));
             }
             !v.is_f64()
+        }
+        // YAML reads a number beyond the range of a double (`1e400`) as text
+        (Value::Number(d), Value::String(t))
+            if d.is_f64() && t.trim().parse::<f64>().is_ok_and(|x| x.is_infinite()) =>
+        {
+            return Err(Error::param(
+                key,
+                format!(
+                    "{} is beyond the range of a double (magnitude up to {:e})",
+                    t.trim(),
+                    f64::MAX
+                ),
+            ));
         }
         (Value::Bool(_), Value::Bool(_)) => true,
         (Value::String(_), Value::String(_)) => true,
