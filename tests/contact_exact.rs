@@ -1,4 +1,4 @@
-//! The elastic-foundation contact checked against closed forms (SPEC §3), on the exact
+//! The elastic-foundation contact checked against closed forms (docs/conventions.md §3), on the exact
 //! distance path: analytic femoral shapes on a flat foundation, and the built-in implant.
 
 use std::f64::consts::PI;
@@ -46,7 +46,7 @@ fn pressed(h: f64, r: f64, delta: f64) -> FemurState {
 
 #[test]
 fn rigid_sphere_on_flat_foundation_matches_the_closed_form() {
-    // F = π·K·R·δ² and a = √(2Rδ) for small δ (SPEC §3); the exact values for the
+    // F = π·K·R·δ² and a = √(2Rδ) for small δ (docs/conventions.md §3); the exact values for the
     // normal-distance foundation are F = π·K·(R − δ)·δ² and a² = 2Rδ − δ².
     let (h, r, delta) = (0.0002, 0.05, 0.0002);
     let c = params(true);

@@ -1,6 +1,6 @@
 //! `knee_sim wear` end to end on synthetic recordings whose accumulators are written by
 //! hand: a pin-on-flat node (straight sliding, CS = 0) and a circular-sliding node
-//! (CS = 1/2). The expected numbers are the paper's formulas (eq. 36–42, SPEC §6)
+//! (CS = 1/2). The expected numbers are the paper's formulas (eq. 36–42, docs/conventions.md §6)
 //! evaluated here, independently of the library's wear code.
 
 mod support;

@@ -1,4 +1,4 @@
-//! Vibration analysis (paper §8.1, Figure 7; SPEC §7): amplitude spectrum of the femur
+//! Vibration analysis (paper §8.1, Figure 7; docs/conventions.md §7): amplitude spectrum of the femur
 //! acceleration.
 //!
 //! The integrator's steps are not uniform, so a signal is first resampled on a uniform

@@ -1,7 +1,7 @@
 //! Anatomical names shared by every module: which knee is modelled ([`KneeSide`]) and
 //! the two compartments of the joint ([`Condyle`]).
 //!
-//! Conventions (SPEC §1): the global frame is fixed to the tibial insert, X anterior,
+//! Conventions (docs/conventions.md §1): the global frame is fixed to the tibial insert, X anterior,
 //! Y superior, Z medial–lateral; the frame is right-handed, so for a right knee +Z points
 //! to the subject's right (laterally) and for a left knee medially. Per-condyle arrays
 //! (`[T; 2]`) are indexed by [`Condyle::index`]: medial first. Recordings and messages
@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Which knee is modelled; fixes which way +Z points anatomically (SPEC §1).
+/// Which knee is modelled; fixes which way +Z points anatomically (docs/conventions.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum KneeSide {

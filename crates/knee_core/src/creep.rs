@@ -1,4 +1,4 @@
-//! Creep of the polyethylene insert (paper eq. 42, Lee & Pienkowski; SPEC §6).
+//! Creep of the polyethylene insert (paper eq. 42, Lee & Pienkowski; docs/conventions.md §6).
 //!
 //! ```text
 //! δ_creep = [3.491e-3 + 7.996e-4·(log₁₀(N·Σ Δt_c) − 4)] · (Σ P·Δt_c / Σ Δt_c) · Γ

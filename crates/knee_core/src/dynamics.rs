@@ -1,4 +1,4 @@
-//! Forward dynamics of the femur (paper §5.1, SPEC §2).
+//! Forward dynamics of the femur (paper §5.1, docs/conventions.md §2).
 //!
 //! Translation (eq. 25), global frame, about the femur origin C:
 //!
@@ -16,7 +16,7 @@
 //! Like the paper, the femur origin is treated as the centre of mass, so Euler's equations
 //! hold about it.
 //!
-//! **Flexion constraint (SPEC §2).** φ(t) is prescribed (rheonomic, ideal). The
+//! **Flexion constraint (docs/conventions.md §2).** φ(t) is prescribed (rheonomic, ideal). The
 //! constraint moment does no virtual work on θ, ψ, so projecting Euler's equation on the
 //! θ and ψ columns `h_θ`, `h_ψ` of H* (d'Alembert–Lagrange) gives two equations free of
 //! it:

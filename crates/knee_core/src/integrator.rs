@@ -1,4 +1,4 @@
-//! Adaptive Runge–Kutta–Fehlberg 4(5) (paper §5.1; SPEC §2).
+//! Adaptive Runge–Kutta–Fehlberg 4(5) (paper §5.1; docs/conventions.md §2).
 //!
 //! # Method
 //!
@@ -58,7 +58,7 @@
 //! step on rejection; the `E^(−1/5)` rule reaches the same accuracy with fewer retries.
 //!
 //! **Minimum step.** When a step of size `≤ min_step` fails the error test, it is
-//! accepted anyway and counted in [`StepStats::min_step_hits`] (SPEC §2: accept and
+//! accepted anyway and counted in [`StepStats::min_step_hits`] (docs/conventions.md §2: accept and
 //! count, never loop). A rejected step never retries below `min_step`, so a step costs
 //! at most one extra attempt once the controller is at the floor.
 //!

@@ -27,7 +27,7 @@
 //! | [`wear`], [`creep`] | Archard methods i–iii with cross-shear; Lee–Pienkowski creep |
 //! | [`analysis`] | FFT spectra, phase portraits |
 //!
-//! Conventions (SPEC §1): global frame XYZ fixed to the tibial insert (X anterior,
+//! Conventions (docs/conventions.md §1): global frame XYZ fixed to the tibial insert (X anterior,
 //! Y superior, Z medial–lateral); femur frame xyz at the femoral component's reference
 //! point; rotation `R = R_z(φ)·R_x(θ)·R_y(ψ)`. SI units everywhere at interfaces; the
 //! empirical laws convert at their own boundary.

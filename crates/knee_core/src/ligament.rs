@@ -621,7 +621,7 @@ mod tests {
 
     #[test]
     fn builtin_table_is_consistent_with_spec_in_extension() {
-        // SPEC §5: with the femur frame ~41 mm above the insert frame in extension, the
+        // docs/conventions.md §5: with the femur frame ~41 mm above the insert frame in extension, the
         // superficial MCL is ~103 mm long against its 102–118 mm slack lengths.
         let set = LigamentSet::new(&LigamentParams::default(), KneeSide::Right).unwrap();
         let mut names = set.bundle_names.clone();

@@ -1,4 +1,4 @@
-//! Wear of the polyethylene insert (paper §6, SPEC §6): Archard's law with three wear
+//! Wear of the polyethylene insert (paper §6, docs/conventions.md §6): Archard's law with three wear
 //! factors, cross-shear and the principal molecular orientation.
 //!
 //! **Archard** (eq. 36): `dh/ds = k_w·σ`, wear depth h [m], sliding distance s [m],

@@ -2,7 +2,7 @@
 //! `gait:` — the built-in profile, a CSV, an OpenSim `.sto`/`.mot`, or a gait bag
 //! (`.mcap` / rosbag2 folder).
 //!
-//! * CSV (INTERFACE): header row, columns `time` [s], `flexion` [rad], `fx fy fz` [N],
+//! * CSV (README, gait CSV): header row, columns `time` [s], `flexion` [rad], `fx fy fz` [N],
 //!   `mx my mz` [N·m] ([`Gait::read_csv`]).
 //! * OpenSim `.sto`/`.mot`: the columns a [`StoMapping`] names
 //!   ([`knee_core::gait::opensim`]).

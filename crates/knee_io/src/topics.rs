@@ -7,7 +7,7 @@
 //! topic is one entry in [`topics!`](self) plus its builder in [`crate::outputs`],
 //! which makes it from an [`Event`].
 //!
-//! Frames and units (INTERFACE): vectors in frame `tibia` (the insert), the femur frame
+//! Frames and units (README, docs/conventions.md §1): vectors in frame `tibia` (the insert), the femur frame
 //! `femur`; SI (m, s, rad, N, N·m, Pa).
 
 use crate::msgs::builtin_interfaces::Time;

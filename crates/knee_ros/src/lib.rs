@@ -17,7 +17,7 @@
 //! Recording (`--record`) is [`knee_io::record::Recorder`]; replay reads with
 //! [`knee_io::record::Reader`].
 //!
-//! Topics, types, units and frames are those of INTERFACE.md; QoS is the ROS 2 default
+//! Topics, types, units and frames are those of the README's topic table; QoS is the ROS 2 default
 //! (reliable, volatile, keep-last 10) unless a topic says otherwise (wear map and
 //! surfaces: transient-local, keep-last 1; `/clock`: see [`ros_types`]).
 

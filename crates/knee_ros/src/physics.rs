@@ -7,7 +7,7 @@
 //! publishing instant, [`NodePhysics::completed_cycle`] after every increment. Nothing
 //! here knows about DDS.
 //!
-//! Frames and units (SPEC §1): the global frame is the tibia frame `tibia`; the femur
+//! Frames and units (docs/conventions.md §1): the global frame is the tibia frame `tibia`; the femur
 //! frame `femur` sits at the femoral component's reference point. SI units. Time `t` is
 //! simulation time in seconds (the node maps it to ROS stamps).
 

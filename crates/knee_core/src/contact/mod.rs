@@ -1,5 +1,5 @@
 //! Elastic-foundation (Kelvin–Voigt) contact between the femoral component and the
-//! tibial insert (paper §3, §5.3; SPEC §3).
+//! tibial insert (paper §3, §5.3; docs/conventions.md §3).
 //!
 //! # Model
 //! The slave nodes are the tibial grid ([`crate::geometry::BearingGrid`]); the master is
@@ -56,7 +56,7 @@
 //! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
 //! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
 //! With coherence on, full passes are rare and the femur's box covers the plateau, so it
-//! buys little (as PERF_NOTES found); it is there for the paper's configuration.
+//! buys little (as measured, docs/performance.md); it is there for the paper's configuration.
 //!
 //! # Stages
 //! [`ContactModel::evaluate`] runs, on a [`ContactScratch`] (coherence lists and

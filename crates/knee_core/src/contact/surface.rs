@@ -238,7 +238,7 @@ impl LowerBoundGrid {
     }
 }
 
-/// A rigid sphere (centre in the femur frame, radius) — the analytic check of SPEC §3.
+/// A rigid sphere (centre in the femur frame, radius) — the analytic check of docs/conventions.md §3.
 #[derive(Debug, Clone, Copy)]
 pub struct Sphere {
     /// Centre, femur frame [m].

@@ -3,7 +3,7 @@
 //! These are the scalar building blocks; [`super::Friction`] composes them into a
 //! velocity law × a coefficient law and applies eq. 15. Every function takes SI inputs
 //! (speeds in m/s, pressures in Pa) and converts to the units its empirical law was
-//! fitted in (MPa, mm/s) itself (SPEC §1).
+//! fitted in (MPa, mm/s) itself (docs/conventions.md §1).
 //!
 //! Notation: `s = ‖u_t‖ ≥ 0` is the sliding speed [m/s], `σ` the contact pressure [Pa]
 //! (σ̂ = σ/10⁶ in MPa inside the empirical laws), μ_c the kinetic (Coulomb) and μ_s the
@@ -48,7 +48,7 @@ pub fn stribeck(s: f64, mu_c: f64, mu_s: f64, v_q: f64, delta_q: f64) -> f64 {
     mu_c + (mu_s - mu_c) * (-e).exp()
 }
 
-/// Bengisu–Akay Stribeck curve (eq. 10, in the form of SPEC §4 / Table 1 model B):
+/// Bengisu–Akay Stribeck curve (eq. 10, in the form of docs/conventions.md §4 / Table 1 model B):
 ///
 /// ```text
 /// μ(s) = −μ_s/v0²·(s − v0)² + μ_s              s < v0

@@ -1,4 +1,4 @@
-//! Friction at the tibiofemoral contact (paper §2–3, eq. 1–15, Table 1; SPEC §4).
+//! Friction at the tibiofemoral contact (paper §2–3, eq. 1–15, Table 1; docs/conventions.md §4).
 //!
 //! A friction law here is a **velocity law** (how μ depends on the sliding speed, eq. 1–11,
 //! plus the dynamic LuGre and Dahl laws) × a **coefficient law** (where μ_c and μ_s come
@@ -452,7 +452,7 @@ pub enum VelocityLaw {
     /// Exponential Stribeck (eq. 8–9): μ = μ_c + (μ_s − μ_c)·exp(−(s/v_q)^δ_q) for s > 0;
     /// at s = 0 it balances the external traction up to μ_s·σ (zero when unknown).
     Stribeck,
-    /// Bengisu–Akay Stribeck (eq. 10, SPEC §4): μ = μ_s·(1 − (s − v0)²/v0²) below v0,
+    /// Bengisu–Akay Stribeck (eq. 10, docs/conventions.md §4): μ = μ_s·(1 − (s − v0)²/v0²) below v0,
     /// μ_c + (μ_s − μ_c)·exp(−ξ(s − v0)) at and above. Zero at s = 0, peak μ_s at v0.
     BengisuAkay,
     /// Karnopp (eq. 11): for s < v_d the node sticks, and the friction balances the

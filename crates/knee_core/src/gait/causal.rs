@@ -3,7 +3,7 @@
 //! Flexion is interpolated by a piecewise quintic Hermite curve ([`FlexionCurve`]): it
 //! passes through every sample and matches, at each, φ̇ and φ̈ estimated when the sample
 //! arrived from it and the three samples before (the cubic through them,
-//! differentiated: "smoothed finite differences" in SPEC §2's words). Knot derivatives
+//! differentiated: "smoothed finite differences" in docs/conventions.md §2). Knot derivatives
 //! never change afterwards, so a new sample extends the curve without touching the
 //! interval before it — what a node that integrates up to its newest sample needs. A
 //! natural spline through the samples did rewrite its last interval with each sample

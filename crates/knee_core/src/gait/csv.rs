@@ -1,4 +1,4 @@
-//! The gait CSV format (INTERFACE "Gait CSV").
+//! The gait CSV format (the README's gait CSV section).
 //!
 //! ```text
 //! time,flexion,fx,fy,fz,mx,my,mz

@@ -1,5 +1,5 @@
 //! Gait input: flexion angle and external load on the femur as functions of time
-//! (SPEC §2; INTERFACE "Gait CSV").
+//! (docs/conventions.md §2; the README's gait CSV section).
 //!
 //! A [`Gait`] is built from time samples `tᵢ` of
 //!
@@ -468,7 +468,7 @@ impl Gait {
         builtin::LevelWalking::from_params(params).gait()
     }
 
-    /// Parse a gait CSV (INTERFACE: header row with `time flexion fx fy fz mx my mz`,
+    /// Parse a gait CSV (README, gait CSV: header row with `time flexion fx fy fz mx my mz`,
     /// any order, extra columns ignored; SI units). `path` is used in errors.
     /// Lines starting with `#` and blank lines are skipped but counted, so error rows
     /// are the file's line numbers.

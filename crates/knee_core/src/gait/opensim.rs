@@ -14,7 +14,7 @@
 //!   multiplied by [`StoMapping::flexion_scale`] (−1 for models whose knee angle is
 //!   negative in flexion, e.g. gait2392's `knee_angle_r`);
 //! - forces in N and moments in N·m, never converted: they must already be the load on
-//!   the femur in the tibia frame about the femur origin (INTERFACE `/knee/femur_load`),
+//!   the femur in the tibia frame about the femur origin (as `/knee/femur_load` defines it, README topic table),
 //!   e.g. exported from the musculoskeletal model with that frame and point.
 //!
 //! A header without `inDegrees` is an error unless [`StoMapping::in_degrees`] says

@@ -1,4 +1,4 @@
-//! The tibial bearing surface and its node grid (paper §5.3, SPEC §3).
+//! The tibial bearing surface and its node grid (paper §5.3, docs/conventions.md §3).
 //!
 //! The insert's articular surface is sampled by vertical rays (the first upward-facing
 //! facet hit from above), a bicubic B-spline height field `Y(X, Z)` is fitted to the

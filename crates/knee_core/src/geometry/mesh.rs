@@ -457,7 +457,7 @@ impl Mesh {
     }
 
     /// A parry triangle mesh with oriented pseudo-normals (for signed distances) and
-    /// merged duplicate vertices (see PERF_NOTES: a soup gives wrong signs otherwise).
+    /// merged duplicate vertices (measured, docs/performance.md: a soup gives wrong signs otherwise).
     pub fn to_parry(&self) -> Option<TriMesh> {
         let verts: Vec<parry3d_f64::na::Point3<f64>> = self
             .vertices

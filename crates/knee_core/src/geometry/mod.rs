@@ -1,4 +1,4 @@
-//! Implant geometry (paper §5.3; SPEC §1, §3): the built-in parametric implant, STL
+//! Implant geometry (paper §5.3; docs/conventions.md §1, §3): the built-in parametric implant, STL
 //! import with repairs, and the tibial bearing surface's node grid.
 //!
 //! # Frames

@@ -9,7 +9,7 @@ use crate::contact::{CondyleSummary, NodeContact};
 use crate::dynamics::Wrench;
 use crate::kinematics;
 
-/// The state of the joint at one instant. Frames (SPEC §1): vectors in the tibia frame
+/// The state of the joint at one instant. Frames (docs/conventions.md §1): vectors in the tibia frame
 /// (the global frame, fixed to the insert: X anterior, Y superior, Z medial–lateral),
 /// moments about the femur origin; SI units (m, s, rad, N, N·m, Pa, m²).
 ///
