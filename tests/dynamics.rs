@@ -65,7 +65,7 @@ fn sphere_sim(h: f64, tau: f64, friction: ModelName) -> (Simulation, ContactPara
 
 #[test]
 fn rigid_sphere_under_constant_load_settles_at_the_closed_form_depth() {
-    // δ = √(F/(π·K·R)) (SPEC §3), damped by the Kelvin–Voigt relaxation time.
+    // δ = √(F/(π·K·R)) (docs/conventions.md §3), damped by the Kelvin–Voigt relaxation time.
     let (mut sim, c) = sphere_sim(0.0002, 1e-4, ModelName::None);
     let f = 600.0;
     let input = Constant { fy: -f };
@@ -160,9 +160,8 @@ fn frictionless_contact_gives_zero_friction_wrench() {
     assert!(ff.norm() > 1.0 && ff.dot(&Vector3::new(0.02, 0.0, -0.01)) < 0.0);
 }
 
-#[test]
-fn builtin_gait_reaches_a_repeating_trajectory_within_five_cycles() {
-    let mut p = Params::default();
+/// The built-in implant and gait at h = 0.6 mm run for `cycles` gait cycles from rest.
+fn run_builtin(mut p: Params, cycles: usize) -> (Driver, knee_core::gait::Gait) {
     p.contact.mesh_size = 0.0006;
     let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
     let mut sim = Simulation::from_params(&p).unwrap();
@@ -172,7 +171,13 @@ fn builtin_gait_reaches_a_repeating_trajectory_within_five_cycles() {
         pose: 100.0,
         pressure: 10.0,
     };
-    run_cycles::<knee_core::Error>(&mut driver, &gait, 5, rates, &mut |_, _| Ok(())).unwrap();
+    run_cycles::<knee_core::Error>(&mut driver, &gait, cycles, rates, &mut |_, _| Ok(())).unwrap();
+    (driver, gait)
+}
+
+#[test]
+fn builtin_gait_reaches_a_repeating_trajectory_within_five_cycles() {
+    let (driver, _) = run_builtin(Params::default(), 5);
     let c = driver.cycles();
     assert_eq!(c.len(), 5);
     let d: Vec<f64> = c[1..]
@@ -204,23 +209,15 @@ fn builtin_gait_reaches_a_repeating_trajectory_within_five_cycles() {
 #[test]
 fn low_friction_gait_is_periodic_and_its_condyles_carry_the_applied_peak() {
     let mut p = Params::default();
-    p.contact.mesh_size = 0.0006;
     p.friction.model = ModelName::A1;
     p.friction.mu_c = 0.01;
-    let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
-    let mut sim = Simulation::from_params(&p).unwrap();
-    sim.rest_on_insert(&gait).unwrap();
-    let mut driver = Driver::new(sim, p.gait.cycle_duration);
-    let rates = SampleRates {
-        pose: 100.0,
-        pressure: 10.0,
-    };
-    run_cycles::<knee_core::Error>(&mut driver, &gait, 3, rates, &mut |_, _| Ok(())).unwrap();
+    let period = p.gait.cycle_duration;
+    let (driver, gait) = run_builtin(p, 3);
     let c = driver.cycles();
     let d3 = c[2].trajectory_change_m.unwrap();
     assert!(d3 < 50e-6, "trajectory change in cycle 3: {d3:e} m");
     let applied = (0..2000)
-        .map(|i| -gait.at(p.gait.cycle_duration * i as f64 / 2000.0).force.y)
+        .map(|i| -gait.at(period * i as f64 / 2000.0).force.y)
         .fold(f64::MIN, f64::max);
     let total = c[2].peak_medial_force_n + c[2].peak_lateral_force_n;
     assert!(

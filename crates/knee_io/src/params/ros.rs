@@ -39,11 +39,19 @@ pub type Entry = (String, Value, String);
 /// Flatten nested mappings into dotted keys. Lists and scalars are leaves.
 pub fn flatten_value(v: &Value) -> BTreeMap<String, Value> {
     let mut out = BTreeMap::new();
-    flatten_into("", v, &mut out);
+    // a key set twice keeps its later value here; `entries_from_yaml` refuses it first
+    let _ = flatten_into("", v, &mut out);
     out
 }
 
-fn flatten_into(prefix: &str, v: &Value, out: &mut BTreeMap<String, Value>) {
+/// Flatten `v` into dotted keys; `Err(key)` for the first key set twice (the later
+/// value is kept in `out`, and the walk goes on).
+fn flatten_into(
+    prefix: &str,
+    v: &Value,
+    out: &mut BTreeMap<String, Value>,
+) -> std::result::Result<(), String> {
+    let mut first_dup = Ok(());
     match v {
         Value::Mapping(m) if !m.is_empty() || prefix.is_empty() => {
             for (k, val) in m {
@@ -53,42 +61,26 @@ fn flatten_into(prefix: &str, v: &Value, out: &mut BTreeMap<String, Value>) {
                 } else {
                     format!("{prefix}.{k}")
                 };
-                flatten_into(&key, val, out);
+                let r = flatten_into(&key, val, out);
+                if first_dup.is_ok() {
+                    first_dup = r;
+                }
             }
         }
         _ => {
-            out.insert(prefix.to_string(), v.clone());
+            if out.insert(prefix.to_string(), v.clone()).is_some() {
+                first_dup = Err(prefix.to_string());
+            }
         }
     }
+    first_dup
 }
 
 /// The first dotted key that `v` sets twice (e.g. `friction: {mu_c: …}` and
 /// `friction.mu_c: …` in one section), if any.
 fn key_set_twice(v: &Value) -> Option<String> {
-    fn walk(
-        prefix: &str,
-        v: &Value,
-        seen: &mut std::collections::BTreeSet<String>,
-    ) -> Option<String> {
-        match v {
-            Value::Mapping(m) if !m.is_empty() || prefix.is_empty() => {
-                for (k, val) in m {
-                    let k = scalar_text(k);
-                    let key = if prefix.is_empty() {
-                        k
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    if let Some(d) = walk(&key, val, seen) {
-                        return Some(d);
-                    }
-                }
-                None
-            }
-            _ => (!seen.insert(prefix.to_string())).then(|| prefix.to_string()),
-        }
-    }
-    walk("", v, &mut std::collections::BTreeSet::new())
+    let mut out = BTreeMap::new();
+    flatten_into("", v, &mut out).err()
 }
 
 fn scalar_text(v: &Value) -> String {
