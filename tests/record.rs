@@ -506,6 +506,125 @@ fn corrupted_chunk_is_reported_skipped_and_counted() {
     assert_eq!(report.messages_kept, n - in_chunk - last, "{report:?}");
 }
 
+/// Messages in the chunk of index `c`, from its message indexes.
+fn messages_in(summary: &mcap::Summary, bytes: &[u8], c: &mcap::records::ChunkIndex) -> u64 {
+    if c.message_index_offsets.is_empty() {
+        return 0;
+    }
+    summary
+        .read_message_indexes(bytes, c)
+        .unwrap()
+        .values()
+        .map(|v| v.len() as u64)
+        .sum()
+}
+
+#[test]
+fn one_flipped_bit_in_a_chunk_opcode_is_caught_by_every_reader() {
+    let dir = record_scratch("opcode");
+    let good = dir.join("good.mcap");
+    let n = record_flexion(&good, 5);
+    let clean = record::recover(&good, dir.join("clean.mcap")).unwrap();
+    assert!(clean.is_clean(), "{clean:?}");
+    let bytes = std::fs::read(&good).unwrap();
+    let summary = mcap_summary(&good);
+    let c = summary.chunk_indexes[1].clone();
+    let lost = messages_in(&summary, &bytes, &c);
+    assert!(lost > 0);
+    // Chunk 2's opcode 0x06 → 0x07 (a message index): no chunk CRC sees it.
+    let mut flipped = bytes.clone();
+    let at = c.chunk_start_offset as usize;
+    assert_eq!(flipped[at], 0x06);
+    flipped[at] ^= 0x01;
+    let bad = dir.join("opcode.mcap");
+    std::fs::write(&bad, &flipped).unwrap();
+    let msg = bad_message(record::info(&bad).unwrap_err());
+    assert!(
+        msg.contains(&format!("indexes a chunk at byte {at}")) && msg.contains("0x07"),
+        "{msg}"
+    );
+    assert!(msg.contains("--recover"), "{msg}");
+    // The reader (replay, simulate --gait) stops there too, having given only chunk 1.
+    let mut read = 0u64;
+    let err = record::Reader::open(&bad)
+        .unwrap()
+        .find_map(|m| match m {
+            Ok(_) => {
+                read += 1;
+                None
+            }
+            Err(e) => Some(e),
+        })
+        .expect("an error");
+    assert!(bad_message(err).contains("indexes a chunk"));
+    assert_eq!(
+        read,
+        messages_in(&summary, &bytes, &summary.chunk_indexes[0])
+    );
+    // Recovery reads the chunk where the index puts it: nothing lost, but not "clean".
+    let r = record::recover(&bad, dir.join("opcode.out.mcap")).unwrap();
+    assert_eq!(r.messages_kept, n, "{r:?}");
+    assert_eq!(r.chunks_from_index, 1);
+    assert!(!r.is_clean());
+    assert!(!r.lines().iter().any(|l| l.contains("nothing was damaged")));
+
+    // The same flip with the chunk's index entry damaged as well (the summary CRC
+    // cleared, as a writer that stores none would leave it): the statistics still
+    // count the messages the data section no longer holds.
+    let s_start = u64::from_le_bytes(
+        flipped[flipped.len() - 28..flipped.len() - 20]
+            .try_into()
+            .unwrap(),
+    ) as usize;
+    let pat = c.chunk_start_offset.to_le_bytes();
+    let pos = s_start
+        + flipped[s_start..]
+            .windows(8)
+            .position(|w| w == pat)
+            .expect("the chunk index entry");
+    flipped[pos] ^= 0x01;
+    let crc_at = flipped.len() - 12;
+    flipped[crc_at..crc_at + 4].copy_from_slice(&[0; 4]);
+    let bad2 = dir.join("opcode_index.mcap");
+    std::fs::write(&bad2, &flipped).unwrap();
+    let msg = bad_message(record::info(&bad2).unwrap_err());
+    assert!(
+        msg.contains(&format!(
+            "summary counts {n} messages, the data section holds {}",
+            n - lost
+        )),
+        "{msg}"
+    );
+    assert!(
+        msg.contains(&format!("/knee/flexion_angle: {} of {n}", n - lost)),
+        "{msg}"
+    );
+    let r = record::recover(&bad2, dir.join("opcode_index.out.mcap")).unwrap();
+    assert_eq!(r.summary_messages, Some(n));
+    assert_eq!(r.messages_kept, n - lost);
+    assert!(
+        r.lines()
+            .iter()
+            .any(|l| l.contains(&format!("summary counts {n} messages: {lost} are not"))),
+        "{:?}",
+        r.lines()
+    );
+
+    // A flipped byte outside every chunk (in a message index) fails the data section's
+    // CRC only.
+    let mut mi = bytes.clone();
+    let (_, &mi_at) = c.message_index_offsets.iter().next().expect("an index");
+    mi[mi_at as usize + 20] ^= 0x10;
+    let bad3 = dir.join("index_byte.mcap");
+    std::fs::write(&bad3, &mi).unwrap();
+    let msg = bad_message(record::info(&bad3).unwrap_err());
+    assert!(msg.contains("data section's CRC"), "{msg}");
+    assert!(record::Reader::open(&bad3).unwrap().any(|m| m.is_err()));
+    let r = record::recover(&bad3, dir.join("index_byte.out.mcap")).unwrap();
+    assert!(r.data_crc_mismatch && !r.is_clean(), "{r:?}");
+    assert_eq!(r.messages_kept, n);
+}
+
 #[test]
 fn corrupted_attachment_is_reported_and_recovery_keeps_the_others() {
     let dir = record_scratch("attach");

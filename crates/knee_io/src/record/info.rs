@@ -17,6 +17,7 @@ use serde::Serialize;
 use super::bag;
 use super::reader::{bad, damage_message, open_scanner, recover_hint, Definitions};
 use super::scan;
+use super::verify::Crosscheck;
 use crate::error::Result;
 
 /// Per-topic figures.
@@ -105,8 +106,10 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
         let mut s = open_scanner(file)?;
         size += s.len();
         let mut defs = Definitions::default();
-        let mut count = |defs: &Definitions, r: &Record<'_>| -> Result<()> {
+        let mut xc = Crosscheck::new(&mut s);
+        let mut count = |defs: &Definitions, xc: &mut Crosscheck, r: &Record<'_>| -> Result<()> {
             if let Record::Message { header, .. } = r {
+                xc.message(header.channel_id);
                 let ch = defs.channels.get(&header.channel_id).ok_or_else(|| {
                     bad(
                         file,
@@ -144,6 +147,12 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                 .next_record()
                 .map_err(|e| bad(file, damage_message(&e, len, file)))?;
             let Some(rec) = rec else { break };
+            xc.check_record(&rec).map_err(|m| {
+                bad(
+                    file,
+                    format!("{m}; {} reads it from the index", recover_hint(file)),
+                )
+            })?;
             match rec.opcode {
                 op::HEADER if i == 0 => {
                     if let Ok(Record::Header(h)) = mcap::parse_record(rec.opcode, &rec.body) {
@@ -164,6 +173,7 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                         )
                     })?;
                     chunks += 1;
+                    xc.chunk(header.uncompressed_crc);
                     compression.insert(if header.compression.is_empty() {
                         "none".to_string()
                     } else {
@@ -171,7 +181,7 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                     });
                     for r in &records {
                         defs.add(r);
-                        count(&defs, r)?;
+                        count(&defs, &mut xc, r)?;
                     }
                 }
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
@@ -179,10 +189,11 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                         bad(file, format!("damaged record at byte {}: {e}", rec.offset))
                     })?;
                     defs.add(&r);
-                    count(&defs, &r)?;
+                    count(&defs, &mut xc, &r)?;
                 }
                 op::ATTACHMENT => match mcap::parse_record(rec.opcode, &rec.body) {
                     Ok(Record::Attachment { header, data, .. }) => {
+                        xc.attachment();
                         attachments.push(AttachmentInfo {
                             name: header.name,
                             media_type: header.media_type,
@@ -220,6 +231,13 @@ pub fn info(path: impl AsRef<Path>) -> Result<BagInfo> {
                 ),
             ));
         }
+        xc.finish(&s, |ch| defs.channels.get(&ch).map(|c| c.topic.clone()))
+            .map_err(|m| {
+                bad(
+                    file,
+                    format!("{m}; {} keeps what is intact", recover_hint(file)),
+                )
+            })?;
         // Channels declared but never used get their type from the definitions.
         for ch in defs.channels.values() {
             if let Some(t) = topics.get_mut(&ch.topic) {

@@ -23,6 +23,7 @@ mod recover;
 mod scan;
 mod stats;
 mod table;
+mod verify;
 mod wear_store;
 mod writer;
 

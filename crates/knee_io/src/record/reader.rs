@@ -13,6 +13,7 @@ use mcap::records::{op, Record};
 
 use super::bag;
 use super::scan::{self, OpenError, ScanError, Scanner};
+use super::verify::Crosscheck;
 use crate::error::{Error, Result};
 use crate::msgs::{self, CdrError, RosMessage};
 
@@ -200,6 +201,8 @@ pub struct Reader {
     files: VecDeque<PathBuf>,
     current: Option<(PathBuf, Scanner)>,
     defs: Definitions,
+    /// The current file's checks against its summary and data CRC.
+    xc: Crosscheck,
     pending: VecDeque<RawMessage>,
     failed: bool,
 }
@@ -217,6 +220,7 @@ impl Reader {
             files,
             current: None,
             defs: Definitions::default(),
+            xc: Crosscheck::default(),
             pending: VecDeque::new(),
             failed: false,
         };
@@ -227,7 +231,8 @@ impl Reader {
     fn open_next(&mut self) -> Result<bool> {
         match self.files.pop_front() {
             Some(p) => {
-                let s = open_scanner(&p)?;
+                let mut s = open_scanner(&p)?;
+                self.xc = Crosscheck::new(&mut s);
                 self.current = Some((p, s));
                 self.defs = Definitions::default();
                 Ok(true)
@@ -242,6 +247,7 @@ impl Reader {
     fn take(&mut self, record: Record<'static>, path: &Path) -> Result<()> {
         match record {
             Record::Message { header, data } => {
+                self.xc.message(header.channel_id);
                 let channel = self
                     .defs
                     .channels
@@ -291,12 +297,29 @@ impl Reader {
                         ),
                     ));
                 }
+                let defs = &self.defs;
+                self.xc
+                    .finish(scanner, |ch| {
+                        defs.channels.get(&ch).map(|c| c.topic.clone())
+                    })
+                    .map_err(|m| {
+                        bad(
+                            &path,
+                            format!("{m}; {} keeps what is intact", recover_hint(&path)),
+                        )
+                    })?;
                 self.open_next()?;
                 continue;
             };
+            self.xc.check_record(&rec).map_err(|m| {
+                bad(
+                    &path,
+                    format!("{m}; {} reads it from the index", recover_hint(&path)),
+                )
+            })?;
             match rec.opcode {
                 op::CHUNK => {
-                    let (_, records) = scan::decode_chunk(&rec.body).map_err(|why| {
+                    let (header, records) = scan::decode_chunk(&rec.body).map_err(|why| {
                         bad(
                             &path,
                             format!(
@@ -307,8 +330,15 @@ impl Reader {
                             ),
                         )
                     })?;
+                    self.xc.chunk(header.uncompressed_crc);
                     for r in records {
                         self.take(r, &path)?;
+                    }
+                }
+                op::ATTACHMENT => {
+                    if let Ok(Record::Attachment { .. }) = mcap::parse_record(rec.opcode, &rec.body)
+                    {
+                        self.xc.attachment();
                     }
                 }
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {

@@ -26,6 +26,7 @@ use serde::Serialize;
 
 use super::reader::{open_scanner, ChannelInfo, Definitions};
 use super::scan::{self, ScanError, Scanner};
+use super::verify::Crosscheck;
 use crate::error::{Error, Result};
 
 /// A part of the input that was not kept.
@@ -69,6 +70,14 @@ pub struct RecoverReport {
     pub dropped: Vec<Dropped>,
     /// The input ended cleanly (footer and end magic present).
     pub input_complete: bool,
+    /// Messages the input's summary statistics count, when it has a summary whose CRC
+    /// holds: more than `messages_kept` means messages were lost.
+    pub summary_messages: Option<u64>,
+    /// The input's summary section failed its CRC (and was not used).
+    pub summary_damaged: bool,
+    /// The input's data-section CRC did not match (some byte outside the chunks' own
+    /// checks changed), read with the whole file in order.
+    pub data_crc_mismatch: bool,
 }
 
 impl RecoverReport {
@@ -112,12 +121,44 @@ impl RecoverReport {
                 self.messages_without_channel
             ));
         }
+        if let Some(n) = self.summary_messages {
+            if n != self.messages_kept {
+                v.push(format!(
+                    "the input's summary counts {n} messages: {} are not in the output",
+                    n.saturating_sub(self.messages_kept)
+                ));
+            }
+        }
+        if self.summary_damaged {
+            v.push("the input's summary section failed its CRC; summary and index rebuilt".into());
+        }
+        if self.data_crc_mismatch {
+            v.push(
+                "the input's data-section CRC did not match: some byte outside the chunks' own \
+                 checks was changed"
+                    .into(),
+            );
+        }
         if !self.input_complete {
             v.push("the input was never closed (no footer); summary and index rebuilt".into());
-        } else if self.dropped.is_empty() {
+        } else if self.is_clean() {
             v.push("nothing was damaged".into());
         }
         v
+    }
+
+    /// Nothing was damaged or lost: no part dropped, the summary's count and both CRCs
+    /// hold, nothing read from the index past a damaged header.
+    pub fn is_clean(&self) -> bool {
+        self.input_complete
+            && self.dropped.is_empty()
+            && self.chunks_from_index == 0
+            && self.messages_without_channel == 0
+            && !self.summary_damaged
+            && !self.data_crc_mismatch
+            && self
+                .summary_messages
+                .is_none_or(|n| n == self.messages_kept)
     }
 }
 
@@ -198,6 +239,9 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
         });
     }
     let mut s = open_scanner(input)?;
+    // Only its record of the chunks' own CRCs is used here (whether the data-section CRC
+    // can be trusted); the index and the statistics are read below.
+    let mut xc = Crosscheck::default();
     let mut report = RecoverReport {
         input_bytes: s.len(),
         ..RecoverReport::default()
@@ -214,11 +258,16 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     let mut last_dropped_chunk: Option<usize> = None;
     // Where the summary says chunks are: a chunk whose record header is damaged can
     // still be read from there.
-    let index: HashMap<u64, u64> = s
-        .summary_chunk_indexes()
+    let summary = s.summary();
+    report.summary_damaged = summary.crc_ok == Some(false);
+    let index: HashMap<u64, u64> = summary
+        .chunk_indexes
         .into_iter()
         .map(|c| (c.chunk_start_offset, c.chunk_length))
         .collect();
+    if !report.summary_damaged {
+        report.summary_messages = summary.statistics.map(|st| st.message_count);
+    }
 
     loop {
         let err = match s.next_record() {
@@ -272,6 +321,23 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 break;
             }
         };
+        // Where the summary indexes a chunk but the record's opcode says otherwise (a
+        // flipped bit), the chunk is read from the index.
+        if rec.opcode != op::CHUNK {
+            if let Some(&length) = index.get(&rec.offset) {
+                if let Some(records) = indexed_chunk(&mut s, rec.offset, length) {
+                    report.chunks_kept += 1;
+                    report.chunks_from_index += 1;
+                    for r in records {
+                        take(r, &mut defs, &mut messages);
+                    }
+                    s.seek(rec.offset + length)
+                        .map_err(|e| Error::io(input, e))?;
+                    last_dropped_chunk = None;
+                    continue;
+                }
+            }
+        }
         match rec.opcode {
             op::HEADER => {
                 if let Ok(Record::Header(h)) = mcap::parse_record(rec.opcode, &rec.body) {
@@ -280,7 +346,8 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 last_dropped_chunk = None;
             }
             op::CHUNK => match scan::decode_chunk(&rec.body) {
-                Ok((_, records)) => {
+                Ok((header, records)) => {
+                    xc.chunk(header.uncompressed_crc);
                     report.chunks_kept += 1;
                     for r in records {
                         take(r, &mut defs, &mut messages);
@@ -350,6 +417,7 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
         }
     }
     report.input_complete = s.footer_seen();
+    report.data_crc_mismatch = xc.data_crc_failed(&s);
     if !report.input_complete {
         let at = s.position();
         let tail = s.len() - at;

@@ -71,6 +71,33 @@ pub struct Scanner {
     pos: u64,
     len: u64,
     footer_seen: bool,
+    /// CRC-32 of the bytes read so far in file order (the magic and every record before
+    /// the DataEnd record); `None` once the reader has jumped.
+    data_hasher: Option<crc32fast::Hasher>,
+    data_crc: DataCrc,
+}
+
+/// The data section's CRC (the DataEnd record's `data_section_crc`, over every byte from
+/// the leading magic up to that record), as far as the scan has got.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DataCrc {
+    /// Not (yet) known: no DataEnd record read, the writer stored 0 (no CRC), or the scan
+    /// jumped over part of the file.
+    Unchecked,
+    /// The stored CRC matches the bytes read.
+    Matches,
+    /// It does not: some byte of the data section changed.
+    Mismatch { stored: u32, computed: u32 },
+}
+
+/// What the summary section says, when the footer is intact.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    pub chunk_indexes: Vec<mcap::records::ChunkIndex>,
+    pub statistics: Option<mcap::records::Statistics>,
+    /// `Some(false)` when the footer's `summary_crc` is set and does not match the summary
+    /// section (its figures are then not to be trusted); `None` when no CRC is stored.
+    pub crc_ok: Option<bool>,
 }
 
 /// Opening failed: I/O, or the file is not MCAP (with a description of its start).
@@ -91,11 +118,15 @@ impl Scanner {
         if head != MAGIC {
             return Err(OpenError::NotMcap(describe_start(&head)));
         }
+        let mut data_hasher = crc32fast::Hasher::new();
+        data_hasher.update(&MAGIC);
         Ok(Scanner {
             file,
             pos: 8,
             len,
             footer_seen: false,
+            data_hasher: Some(data_hasher),
+            data_crc: DataCrc::Unchecked,
         })
     }
 
@@ -114,10 +145,16 @@ impl Scanner {
         self.footer_seen
     }
 
-    /// Continue reading at `pos`.
+    /// The data section's CRC check, once the DataEnd record has been read.
+    pub fn data_crc(&self) -> DataCrc {
+        self.data_crc
+    }
+
+    /// Continue reading at `pos` (the data section's CRC is then no longer followed).
     pub fn seek(&mut self, pos: u64) -> io::Result<()> {
         self.file.seek(SeekFrom::Start(pos))?;
         self.pos = pos;
+        self.data_hasher = None;
         Ok(())
     }
 
@@ -146,6 +183,22 @@ impl Scanner {
         let mut body = vec![0u8; len as usize];
         self.file.read_exact(&mut body)?;
         self.pos = offset + 9 + len;
+        if opcode == op::DATA_END {
+            if let (Some(h), Some(stored)) = (self.data_hasher.take(), body.get(..4)) {
+                let stored = u32::from_le_bytes(stored.try_into().expect("4 bytes"));
+                let computed = h.finalize();
+                self.data_crc = if stored == 0 {
+                    DataCrc::Unchecked
+                } else if stored == computed {
+                    DataCrc::Matches
+                } else {
+                    DataCrc::Mismatch { stored, computed }
+                };
+            }
+        } else if let Some(h) = self.data_hasher.as_mut() {
+            h.update(&head);
+            h.update(&body);
+        }
         if opcode == op::FOOTER {
             if self.len - self.pos < 8 {
                 return Err(ScanError::Truncated { offset });
@@ -245,14 +298,15 @@ impl Scanner {
         Ok(buf)
     }
 
-    /// The chunk indexes of the file's summary section, when the file ends with an
-    /// intact footer pointing at one; empty otherwise. Lets recovery read a chunk whose
-    /// record header (opcode, length) is damaged but whose body is intact.
-    pub fn summary_chunk_indexes(&mut self) -> Vec<mcap::records::ChunkIndex> {
-        self.try_summary_chunk_indexes().unwrap_or_default()
+    /// The summary section's chunk indexes and statistics, and whether its CRC holds;
+    /// empty when the file has no intact footer pointing at a summary. The chunk indexes
+    /// let recovery read a chunk whose record header (opcode, length) is damaged but
+    /// whose body is intact.
+    pub fn summary(&mut self) -> Summary {
+        self.try_summary().unwrap_or_default()
     }
 
-    fn try_summary_chunk_indexes(&mut self) -> Option<Vec<mcap::records::ChunkIndex>> {
+    fn try_summary(&mut self) -> Option<Summary> {
         // Footer record (1 + 8 + 20 bytes) then the end magic.
         const FOOTER: u64 = 1 + 8 + 20;
         let end = self.len.checked_sub(FOOTER + 8)?;
@@ -270,16 +324,25 @@ impl Scanner {
         let summary = self
             .read_at(footer.summary_start, end - footer.summary_start)
             .ok()?;
-        let mut out = Vec::new();
+        let mut out = Summary::default();
+        if footer.summary_crc != 0 {
+            // Over the summary section and the footer up to its CRC field.
+            let mut h = crc32fast::Hasher::new();
+            h.update(&summary);
+            h.update(&tail[..FOOTER as usize - 4]);
+            out.crc_ok = Some(h.finalize() == footer.summary_crc);
+        }
         let mut at = 0usize;
         while at + 9 <= summary.len() {
             let opcode = summary[at];
             let len = u64::from_le_bytes(summary[at + 1..at + 9].try_into().ok()?) as usize;
-            let body = summary.get(at + 9..at + 9 + len)?;
-            if opcode == op::CHUNK_INDEX {
-                if let Ok(Record::ChunkIndex(ci)) = mcap::parse_record(opcode, body) {
-                    out.push(ci);
+            let body = summary.get(at + 9..at.checked_add(9 + len)?)?;
+            match mcap::parse_record(opcode, body) {
+                Ok(Record::ChunkIndex(ci)) if opcode == op::CHUNK_INDEX => {
+                    out.chunk_indexes.push(ci)
                 }
+                Ok(Record::Statistics(st)) if opcode == op::STATISTICS => out.statistics = Some(st),
+                _ => {}
             }
             at += 9 + len;
         }
