@@ -270,3 +270,48 @@ fn recovery_keeps_metadata_records() {
     assert_eq!(got["metadata"], serde_json::Value::from(want), "{out}");
     assert_eq!(got["messages"], report.messages_kept, "{out}");
 }
+
+/// A rosbag2 version-9 folder as rosbags 0.11 writes it (`offered_qos_profiles: []`, a
+/// YAML list rather than text) is read by `info` and by `simulate --gait`.
+#[test]
+fn a_rosbags_version_9_folder_is_read() {
+    let Some(py) = python() else { return };
+    let dir = record_scratch("py-v9");
+    let bag = dir.join("gait_v9");
+    run(&py, "write_rosbags_v9.py", &[&bag]);
+    let meta = std::fs::read_to_string(bag.join("metadata.yaml")).unwrap();
+    assert!(meta.contains("version: 9") && meta.contains("offered_qos_profiles: []"));
+    let info = record::info(&bag).unwrap();
+    assert_eq!(info.message_count, 400);
+    let names: Vec<&str> = info.topics.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(names, ["/knee/femur_load", "/knee/flexion_angle"]);
+    let flex: Vec<f64> = record::Reader::open(&bag)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.is::<Float64>())
+        .map(|m| m.decode::<Float64>().unwrap().data)
+        .collect();
+    assert_eq!(flex.len(), 200);
+    assert!((flex[25] - (0.35 + 0.3 * (2.0 * std::f64::consts::PI * 0.25).sin())).abs() < 1e-12);
+    let summary = dir.join("run.json");
+    let (code, _, err) = support::knee_sim_status(&[
+        "simulate",
+        "-q",
+        "--gait",
+        bag.to_str().unwrap(),
+        "--cycles",
+        "1",
+        "-p",
+        "contact.mesh_size:=0.001",
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert!(s["sim_time_s"].as_f64().unwrap() > 1.9, "{s}");
+    // The load reached the contact: the peak condyle forces carry the 1.2 kN peak.
+    let peak = s["peak"]["medial_force_n"].as_f64().unwrap()
+        + s["peak"]["lateral_force_n"].as_f64().unwrap();
+    assert!(peak > 1000.0, "{s}");
+}

@@ -36,9 +36,26 @@ pub struct TopicMetadata {
     #[serde(rename = "type")]
     pub type_name: String,
     pub serialization_format: String,
-    /// YAML text (a list of QoS profiles), as in the MCAP channel metadata.
-    #[serde(default)]
+    /// YAML text (a list of QoS profiles), as in the MCAP channel metadata. Read from
+    /// either form rosbag2 writes: that text as a string (versions up to 8) or the list
+    /// itself (version 9, and rosbags 0.11), which is kept as its YAML text.
+    #[serde(default, deserialize_with = "qos_text")]
     pub offered_qos_profiles: String,
+}
+
+/// `offered_qos_profiles` as YAML text, from a string or from a YAML list or map.
+fn qos_text<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<String, D::Error> {
+    use serde::de::Error as _;
+    match serde_yaml_ng::Value::deserialize(d)? {
+        serde_yaml_ng::Value::String(s) => Ok(s),
+        serde_yaml_ng::Value::Null => Ok(String::new()),
+        v @ (serde_yaml_ng::Value::Sequence(_) | serde_yaml_ng::Value::Mapping(_)) => {
+            serde_yaml_ng::to_string(&v).map_err(D::Error::custom)
+        }
+        other => Err(D::Error::custom(format!(
+            "offered_qos_profiles must be YAML text or a list of profiles, got {other:?}"
+        ))),
+    }
 }
 
 /// One entry of `topics_with_message_count`.
