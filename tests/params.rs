@@ -263,3 +263,65 @@ fn flat_listing_round_trips_through_with() {
         .unwrap();
     assert_eq!(q.sim.friction.mu_s, 0.15);
 }
+
+/// `knee_sim simulate ARGS` with a 60 s guard: (exit code, stderr).
+fn simulate_status(args: &[&str]) -> (i32, String) {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .arg("simulate")
+        .arg("-q")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > Duration::from_secs(60) {
+            child.kill().ok();
+            panic!("knee_sim simulate {args:?} still running after 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    (status.code().unwrap_or(-1), err)
+}
+
+#[test]
+fn endless_or_huge_inputs_are_refused_at_their_size_limit() {
+    let dir = std::env::temp_dir().join(format!("knee_limits_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A params file, an STL and a gait CSV that never end.
+    let (code, err) = simulate_status(&["--params-file", "/dev/zero"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("larger than 4194304 bytes (4 MiB), the limit for a parameter or study file"),
+        "{err}"
+    );
+    let (code, err) = simulate_status(&["-p", "geometry.femur_stl:=/dev/zero"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("512 MiB), the limit for an STL mesh"), "{err}");
+    let csv = dir.join("endless.csv");
+    std::fs::remove_file(&csv).ok();
+    std::os::unix::fs::symlink("/dev/zero", &csv).unwrap();
+    let (code, err) = simulate_status(&["--gait", csv.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("the limit for a gait table"), "{err}");
+    // A 100 kB value is not echoed back whole.
+    let huge = format!("friction.model:={}", "x".repeat(100_000));
+    let (code, err) = simulate_status(&["-p", &huge]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.len() < 2_000 && err.contains("bytes in all"),
+        "{} bytes: {}",
+        err.len(),
+        &err[..err.len().min(300)]
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -68,10 +68,7 @@ impl StudyArgs {
         }
         let mut extra = Vec::new();
         for f in &self.params.params_file {
-            let text = std::fs::read_to_string(f).map_err(|e| knee_io::Error::ParamFile {
-                path: f.clone(),
-                message: format!("cannot read: {e}"),
-            })?;
+            let text = ros::read_param_text(f)?;
             extra.extend(ros::entries_from_yaml(&text, f, ros::NODE_NAME)?);
         }
         for o in &self.params.param {

@@ -33,6 +33,17 @@ pub enum Error {
     #[error("simulation diverged at t = {t:.6} s: {message}")]
     Diverged { t: f64, message: String },
 
+    /// An input file larger than the limit for its kind ([`crate::limits`]); nothing
+    /// beyond the limit was read.
+    #[error("{path}: larger than {limit} bytes ({limit_human}), the limit for {what}; {hint}")]
+    TooLarge {
+        path: PathBuf,
+        what: String,
+        limit: u64,
+        limit_human: String,
+        hint: String,
+    },
+
     /// A file system error, with the path it concerned.
     #[error("{path}: {source}")]
     Io {
@@ -43,11 +54,12 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for a parameter error.
+    /// Shorthand for a parameter error. Key and message are clipped (to 200 and 1,000
+    /// characters) so that a huge value given by mistake is not echoed back whole.
     pub fn param(key: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Param {
-            key: key.into(),
-            message: message.into(),
+            key: clip(key.into(), 200),
+            message: clip(message.into(), 1000),
         }
     }
 
@@ -64,8 +76,19 @@ impl Error {
     pub fn is_user_error(&self) -> bool {
         matches!(
             self,
-            Error::Param { .. } | Error::Geometry { .. } | Error::Gait { .. }
+            Error::Param { .. }
+                | Error::Geometry { .. }
+                | Error::Gait { .. }
+                | Error::TooLarge { .. }
         )
+    }
+}
+
+/// `s` cut to at most `max` characters, saying how long it was.
+pub fn clip(s: String, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        None => s,
+        Some((at, _)) => format!("{}… ({} bytes in all)", &s[..at], s.len()),
     }
 }
 

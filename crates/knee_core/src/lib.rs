@@ -44,6 +44,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod kinematics;
 pub mod ligament;
+pub mod limits;
 pub mod params;
 pub mod sim;
 pub mod wear;

@@ -219,12 +219,15 @@ impl LigamentSet {
                 "built-in strand table".to_string(),
             )
         } else {
-            let t = std::fs::read_to_string(&p.strands_file).map_err(|e| {
-                Error::param(
-                    "ligaments.strands_file",
-                    format!("cannot read {}: {e}", p.strands_file),
-                )
-            })?;
+            let t = crate::limits::PARAMS
+                .read_text(std::path::Path::new(&p.strands_file))
+                .map_err(|e| match e {
+                    Error::Io { source, .. } => Error::param(
+                        "ligaments.strands_file",
+                        format!("cannot read {}: {source}", p.strands_file),
+                    ),
+                    other => other,
+                })?;
             (t, p.strands_file.clone())
         };
         let mut table = parse_strands(&text, &origin)?;

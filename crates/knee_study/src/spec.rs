@@ -874,8 +874,7 @@ impl Study {
     /// applied after the study's `base` and `overrides` and before each case's own.
     pub fn load_with(path: impl AsRef<Path>, extra: Vec<ros::Entry>) -> Result<Study> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| file_err(path, format!("cannot read: {e}")))?;
+        let text = ros::read_param_text(path)?;
         Study::from_yaml_with(&text, path, extra)
     }
 
@@ -1244,8 +1243,7 @@ fn common_entries(
 ) -> Result<Vec<ros::Entry>> {
     let mut entries = Vec::new();
     if let Some(b) = base {
-        let t = std::fs::read_to_string(b)
-            .map_err(|e| file_err(path, format!("base: cannot read {}: {e}", b.display())))?;
+        let t = ros::read_param_text(b).map_err(|e| file_err(path, format!("base: {e}")))?;
         entries = ros::entries_from_yaml(&t, b, ros::NODE_NAME)
             .map_err(|e| file_err(path, format!("base: {e}")))?;
     }

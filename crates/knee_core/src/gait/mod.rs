@@ -480,7 +480,7 @@ impl Gait {
 
     /// Read a gait CSV file (see [`Gait::parse_csv`]).
     pub fn read_csv(path: &Path, opts: &GaitOptions) -> Result<Gait> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::limits::GAIT_TABLE.read_text(path)?;
         Gait::parse_csv(&text, &path.display().to_string(), opts)
     }
 

@@ -25,7 +25,7 @@
 use std::path::Path;
 
 use super::{csv::field, gait_error, Gait, GaitOptions, GaitSamples, Table, LOAD_COLUMNS};
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Which `.sto`/`.mot` columns hold the gait input.
 #[derive(Debug, Clone, PartialEq)]
@@ -203,6 +203,6 @@ pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -
 
 /// Read a `.sto`/`.mot` file (see [`parse`]).
 pub fn read(path: &Path, mapping: &StoMapping, opts: &GaitOptions) -> Result<Gait> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::limits::GAIT_TABLE.read_text(path)?;
     parse(&text, &path.display().to_string(), mapping, opts)
 }

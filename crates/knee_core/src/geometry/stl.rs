@@ -42,7 +42,7 @@ fn geo_err(path: &str, message: impl Into<String>) -> Error {
 
 /// Read an STL file (binary or ASCII).
 pub fn read(path: &Path) -> Result<StlSoup> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::limits::STL.read(path)?;
     parse(&bytes, &path.display().to_string())
 }
 

@@ -205,15 +205,26 @@ pub fn entry_from_override(arg: &str) -> Result<Entry> {
     Ok((name.to_string(), v, "-p".to_string()))
 }
 
+/// The text of a params (or study) file, refused beyond
+/// [`knee_core::limits::PARAMS`].
+pub fn read_param_text(path: &Path) -> Result<String> {
+    knee_core::limits::PARAMS
+        .read_text(path)
+        .map_err(|e| match e {
+            knee_core::Error::Io { source, .. } => Error::ParamFile {
+                path: path.to_path_buf(),
+                message: format!("cannot read: {source}"),
+            },
+            other => other.into(),
+        })
+}
+
 /// Load parameters: defaults, then each file in order, then each override in order.
 pub fn load(files: &[impl AsRef<Path>], overrides: &[String], node: &str) -> Result<Params> {
     let mut entries = Vec::new();
     for f in files {
         let path = f.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::ParamFile {
-            path: path.to_path_buf(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = read_param_text(path)?;
         entries.extend(entries_from_yaml(&text, path, node)?);
     }
     for o in overrides {

@@ -166,7 +166,7 @@ pub fn write_metadata(dir: &Path, meta: &BagMetadata) -> Result<()> {
 /// Read `dir/metadata.yaml`.
 pub fn read_metadata(dir: &Path) -> Result<BagMetadata> {
     let path = metadata_path(dir);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let text = knee_core::limits::PARAMS.read_text(&path)?;
     let file: MetadataFile = serde_yaml_ng::from_str(&text).map_err(|e| Error::BadRecording {
         path: path.display().to_string(),
         message: format!("not a rosbag2 metadata file: {e}"),

@@ -116,6 +116,12 @@ pub(crate) fn damage_message(e: &ScanError, len: u64, path: &Path) -> String {
             "damaged: no valid record at byte {offset} (opcode 0x{opcode:02x}); {hint} skips \
              the damage and keeps every intact chunk"
         ),
+        ScanError::Oversized { offset, len: n } => format!(
+            "damaged: the record at byte {offset} claims {n} bytes, more than the {} limit \
+             for {}; {hint} skips it and keeps every intact chunk",
+            knee_core::limits::human(knee_core::limits::MCAP_RECORD.bytes),
+            knee_core::limits::MCAP_RECORD.what
+        ),
         ScanError::Io(e) => format!("read error: {e}"),
     }
 }

@@ -296,6 +296,13 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                             (why.clone(), format!("{why}; nothing intact follows")),
                         )
                     }
+                    ScanError::Oversized { offset, len } => {
+                        let why = format!("a record claiming {len} bytes (damaged length)");
+                        (
+                            offset,
+                            (why.clone(), format!("{why}; nothing intact follows")),
+                        )
+                    }
                     ScanError::Io(e) => return Err(Error::io(input, e)),
                 };
                 // A chunk the summary knows: its body may be intact behind the damage.

@@ -29,6 +29,9 @@ pub enum ScanError {
     /// The bytes at `offset` are not a record: a reserved opcode, or a footer without the
     /// end magic.
     BadRecord { offset: u64, opcode: u8 },
+    /// The record at `offset` claims `len` bytes, more than
+    /// [`knee_core::limits::MCAP_RECORD`] (a damaged length field, most likely).
+    Oversized { offset: u64, len: u64 },
     /// Reading failed.
     Io(io::Error),
 }
@@ -180,6 +183,10 @@ impl Scanner {
             self.file.seek(SeekFrom::Start(offset))?;
             return Err(ScanError::Truncated { offset });
         }
+        if len > knee_core::limits::MCAP_RECORD.bytes {
+            self.file.seek(SeekFrom::Start(offset))?;
+            return Err(ScanError::Oversized { offset, len });
+        }
         let mut body = vec![0u8; len as usize];
         self.file.read_exact(&mut body)?;
         self.pos = offset + 9 + len;
@@ -277,6 +284,15 @@ pub fn decode_chunk(body: &[u8]) -> Result<(ChunkHeader, Vec<Record<'static>>), 
         Record::Chunk { header, data } => (header, data),
         _ => return Err("not a chunk".into()),
     };
+    let limit = knee_core::limits::MCAP_RECORD.bytes;
+    if header.uncompressed_size > limit {
+        return Err(format!(
+            "it claims {} bytes uncompressed, more than the {} limit for {}",
+            header.uncompressed_size,
+            knee_core::limits::human(limit),
+            knee_core::limits::MCAP_RECORD.what
+        ));
+    }
     let reader = mcap::read::ChunkReader::new(header.clone(), &data).map_err(|e| e.to_string())?;
     let mut records = Vec::new();
     for r in reader {
