@@ -462,3 +462,40 @@ fn real_node_records_the_walking_bag_and_closes_on_duration_and_signals() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// With `ROS_SECURITY_ENABLE=true` the node never runs silently unsecured: under
+/// `Enforce` it refuses to start (exit 2, before any DDS participant); under
+/// `Permissive` it runs and says UNSECURED. `--enclave` is understood.
+#[test]
+fn ros_security_enforce_refuses_and_permissive_says_unsecured() {
+    if !netns::test_guard("ros_security_enforce_refuses_and_permissive_says_unsecured") {
+        return;
+    }
+    let run = |strategy: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+            .args(["node", "--gait", "bags/walking.mcap", "--duration", "0.5"])
+            .args(["--ros-args", "--enclave", "/knee_sim", "--"])
+            .env("ROS_DOMAIN_ID", "61")
+            .env("ROS_SECURITY_ENABLE", "true")
+            .env("ROS_SECURITY_STRATEGY", strategy)
+            .env("ROS_SECURITY_KEYSTORE", "/nonexistent/keystore")
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("run knee_sim node");
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run("Enforce");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("refusing to start unsecured"), "{err}");
+    assert!(
+        err.contains("/knee_sim") && err.contains("/nonexistent/keystore"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let (code, err) = run("Permissive");
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("runs UNSECURED"), "{err}");
+}

@@ -94,7 +94,14 @@ pub fn ros_block(given: &Option<Vec<String>>, node: &str) -> Result<RosArgs, Usa
     } else {
         block
     };
-    ros_args::parse(&block, node).map_err(UsageError)
+    let ros = ros_args::parse(&block, node).map_err(UsageError)?;
+    // DDS Security: refused under Enforce (knee_sim cannot secure its traffic), said
+    // aloud under Permissive; see knee_ros::security.
+    match knee_ros::security::check_env(ros.enclave.as_deref()).map_err(UsageError)? {
+        knee_ros::security::Security::Off => {}
+        knee_ros::security::Security::Unsecured(w) => eprintln!("warning: {w}"),
+    }
+    Ok(ros)
 }
 
 impl NodeArgs {

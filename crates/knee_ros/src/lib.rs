@@ -30,6 +30,7 @@ pub mod replay;
 pub mod ros_args;
 pub mod ros_types;
 pub mod runtime;
+pub mod security;
 
 pub use physics::{DriverPhysics, NodePhysics};
 pub use ros2_client::log::LogLevel;

@@ -7,7 +7,8 @@
 //!
 //! Understood inside the block: `-p`/`--param NAME:=VALUE`, `--params-file FILE`,
 //! `-r`/`--remap [NODE:]FROM:=TO` (including `__node`/`__name` and `__ns`),
-//! `--log-level LEVEL`, `--enable-rosout-logs`/`--disable-rosout-logs`,
+//! `--log-level LEVEL`, `-e`/`--enclave /NAME` (see [`crate::security`]),
+//! `--enable-rosout-logs`/`--disable-rosout-logs`,
 //! `--enable-stdout-logs`/`--disable-stdout-logs`; the block ends at `--` or at the end
 //! of the arguments. Anything else is an error naming the argument.
 //!
@@ -36,6 +37,8 @@ pub struct RosArgs {
     pub rosout: Option<bool>,
     /// `--disable-stdout-logs` gives false.
     pub stdout: Option<bool>,
+    /// `-e`/`--enclave /NAME`: the SROS2 enclave (see [`crate::security`]).
+    pub enclave: Option<String>,
 }
 
 /// Parse the arguments that follow `--ros-args` (the `--` that ends the block, if
@@ -95,6 +98,7 @@ pub fn parse(args: &[String], node: &str) -> Result<RosArgs, String> {
                 }
                 out.log_level = Some(level);
             }
+            "-e" | "--enclave" => out.enclave = Some(value(a)?),
             "--enable-rosout-logs" => out.rosout = Some(true),
             "--disable-rosout-logs" => out.rosout = Some(false),
             "--enable-stdout-logs" => out.stdout = Some(true),
@@ -103,7 +107,7 @@ pub fn parse(args: &[String], node: &str) -> Result<RosArgs, String> {
                 return Err(format!(
                     "--ros-args: unknown argument `{other}`; understood: -p NAME:=VALUE, \
                      --params-file FILE, -r FROM:=TO, -r __node:=NAME, -r __ns:=/NS, \
-                     --log-level LEVEL, --enable/--disable-rosout-logs, \
+                     --log-level LEVEL, --enclave /NAME, --enable/--disable-rosout-logs, \
                      --enable/--disable-stdout-logs, then `--`"
                 ))
             }
