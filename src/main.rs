@@ -19,9 +19,7 @@ fn main() -> ExitCode {
                         .is_some_and(knee_core::Error::is_user_error)
                     || c.downcast_ref::<cli::UsageError>().is_some()
             });
-            // One line: the outermost context, then its causes.
-            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("error: {}", msg.join(": "));
+            eprintln!("error: {}", one_line(&e));
             if user {
                 ExitCode::from(2)
             } else {
@@ -29,4 +27,21 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// One line: the outermost context, then each cause that the text so far does not
+/// already end with (errors that print their source, like "path: reason", would
+/// otherwise repeat it).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if line.is_empty() {
+            line = s;
+        } else if !line.ends_with(&s) {
+            line.push_str(": ");
+            line.push_str(&s);
+        }
+    }
+    line
 }

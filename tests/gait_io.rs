@@ -324,6 +324,39 @@ fn opensim_header_rules_and_errors() {
     );
     assert!(msg.contains("absurd"), "{msg}");
     sto_error(&MOT.replace("-1600", "-60000"), &mapping(), 12, "load_fy");
+    // nRows and nColumns that do not match the table (a truncated or edited file).
+    let msg = sto_error(&MOT.replace("nRows=6", "nRows=7"), &mapping(), 15, "nRows");
+    assert!(
+        msg.contains("6 data rows") && msg.contains("nRows=7 (row 3)"),
+        "{msg}"
+    );
+    let msg = sto_error(
+        &MOT.replace("nColumns=5", "nColumns=4"),
+        &mapping(),
+        9,
+        "nColumns",
+    );
+    assert!(msg.contains("5 column labels"), "{msg}");
+}
+
+#[test]
+fn rows_with_extra_fields_and_times_in_ms_are_refused() {
+    let mut body = rows();
+    let text = csv_text(HEADER, &body);
+    // One data row (file line 3) with a ninth field.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[2].push_str(",99");
+    let msg = expect_error(&(lines.join("\n") + "\n"), &exact_hold(), 3, "");
+    assert!(
+        msg.contains("9 fields") && msg.contains("8 columns"),
+        "{msg}"
+    );
+    // Times in ms: the second sample is 100 "s" after the first.
+    for r in &mut body {
+        r[0] *= 1000.0;
+    }
+    let msg = expect_error(&csv_text(HEADER, &body), &exact_hold(), 3, "time");
+    assert!(msg.contains("ms or µs"), "{msg}");
 }
 
 #[test]

@@ -312,6 +312,21 @@ fn endless_or_huge_inputs_are_refused_at_their_size_limit() {
     let (code, err) = simulate_status(&["--gait", csv.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("the limit for a gait table"), "{err}");
+    // A binary file given as a gait CSV: a gait error (exit 2), said once.
+    let bin = dir.join("binary.csv");
+    std::fs::write(&bin, b"time,flexion\n\x00\xff\xfe\x80binary").unwrap();
+    let (code, err) = simulate_status(&["--gait", bin.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("row 2") && err.contains("not UTF-8 text"),
+        "{err}"
+    );
+    assert_eq!(err.matches("UTF-8").count(), 1, "{err}");
+    // A file-system failure: the reason once, not "path: reason: reason".
+    let under_file = bin.join("run.mcap");
+    let (code, err) = simulate_status(&["--out", under_file.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert_eq!(err.matches("File exists").count(), 1, "{err}");
     // A 100 kB value is not echoed back whole.
     let huge = format!("friction.model:={}", "x".repeat(100_000));
     let (code, err) = simulate_status(&["-p", &huge]);

@@ -100,6 +100,18 @@ pub(crate) fn parse(text: &str, path: &str) -> Result<Table> {
     let mut rows = Vec::new();
     for (row, line) in lines {
         let f = split(line, comma);
+        if f.len() > head.len() {
+            return Err(gait_error(
+                path,
+                row,
+                "",
+                format!(
+                    "{} fields, but the header (row {header_row}) names {} columns",
+                    f.len(),
+                    head.len()
+                ),
+            ));
+        }
         let get = |k: usize| field(path, row, &names[k], f.get(index[k]));
         samples.time.push(get(0)?);
         samples.flexion.push(get(1)?);

@@ -27,7 +27,8 @@
 //!
 //! **Validation.** Every source goes through the same checks, each failure an
 //! [`Error::Gait`] naming the 1-based row (the file line; the CSV header is row 1) and
-//! the column: at least 4 samples; finite values; strictly increasing time; `|φ| ≤
+//! the column: at least 4 samples; finite values; strictly increasing time, samples at
+//! most 1 s apart (a time column in ms or µs is refused); `|φ| ≤
 //! 2.8 rad` (160°), `|F component| ≤ 20 kN`, `|M component| ≤ 1 kN·m`
 //! ([`GaitLimits`]; a 50 kN load or a 4 rad flexion is a unit mistake, not a gait);
 //! for cyclic data the last flexion within 0.035 rad (2°) of the first.
@@ -137,6 +138,9 @@ pub struct GaitLimits {
     pub max_moment: f64,
     /// Largest |last − first| flexion of cyclic data [rad]. Default 0.035 (2°).
     pub max_cyclic_mismatch: f64,
+    /// Largest interval between consecutive samples [s]. Default 1 (gait data is
+    /// sampled at 50–1000 Hz; a 10 s step is a time column in ms or µs).
+    pub max_interval: f64,
 }
 
 impl Default for GaitLimits {
@@ -146,6 +150,7 @@ impl Default for GaitLimits {
             max_force: 2e4,
             max_moment: 1e3,
             max_cyclic_mismatch: 0.035,
+            max_interval: 1.0,
         }
     }
 }
@@ -276,6 +281,26 @@ pub(crate) struct Table {
     pub path: String,
 }
 
+/// The text of a gait table (CSV, .sto/.mot), refused beyond
+/// [`crate::limits::GAIT_TABLE`]; bytes that are not UTF-8 are a gait error naming the
+/// row, not an I/O failure.
+pub(crate) fn read_table_text(path: &Path) -> Result<String> {
+    let bytes = crate::limits::GAIT_TABLE.read(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let row = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        gait_error(
+            &path.display().to_string(),
+            row,
+            "",
+            format!(
+                "byte {at} is not UTF-8 text: a gait table is a text file (is this a binary \
+                 file, or a bag? bags are read from .mcap files or rosbag2 folders)"
+            ),
+        )
+    })
+}
+
 pub(crate) fn gait_error(
     path: &str,
     row: usize,
@@ -326,6 +351,18 @@ impl Table {
                     format!(
                         "time {t} s does not increase (previous row: {} s)",
                         s.time[i - 1]
+                    ),
+                ));
+            }
+            if i > 0 && t - s.time[i - 1] > lim.max_interval {
+                return Err(err(
+                    row,
+                    0,
+                    format!(
+                        "{} s after the previous sample (limit {} s): is the time column in \
+                         ms or µs? Times are in seconds (SI)",
+                        t - s.time[i - 1],
+                        lim.max_interval
                     ),
                 ));
             }
@@ -480,7 +517,7 @@ impl Gait {
 
     /// Read a gait CSV file (see [`Gait::parse_csv`]).
     pub fn read_csv(path: &Path, opts: &GaitOptions) -> Result<Gait> {
-        let text = crate::limits::GAIT_TABLE.read_text(path)?;
+        let text = read_table_text(path)?;
         Gait::parse_csv(&text, &path.display().to_string(), opts)
     }
 

@@ -61,6 +61,8 @@ impl Default for StoMapping {
 pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -> Result<Gait> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
     let mut in_degrees: Option<bool> = None;
+    // nRows= / nColumns= of the header, with their rows.
+    let mut declared: [Option<(usize, usize)>; 2] = [None; 2];
     let mut end_row = None;
     let mut last_row = 0;
     for (row, line) in lines.by_ref() {
@@ -70,6 +72,19 @@ pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -
             break;
         }
         if let Some((k, v)) = line.split_once('=') {
+            for (slot, key) in ["nrows", "ncolumns"].iter().enumerate() {
+                if k.trim().eq_ignore_ascii_case(key) {
+                    let n = v.trim().parse::<usize>().map_err(|_| {
+                        gait_error(
+                            path,
+                            row,
+                            k.trim(),
+                            format!("`{}` is not a count", v.trim()),
+                        )
+                    })?;
+                    declared[slot] = Some((n, row));
+                }
+            }
             if k.trim().eq_ignore_ascii_case("indegrees") {
                 in_degrees = match v.trim().to_ascii_lowercase().as_str() {
                     "yes" => Some(true),
@@ -114,6 +129,19 @@ pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -
         ));
     };
     let labels: Vec<&str> = labels.split_whitespace().collect();
+    if let Some((n, row)) = declared[1] {
+        if n != labels.len() {
+            return Err(gait_error(
+                path,
+                label_row,
+                "nColumns",
+                format!(
+                    "{} column labels, but the header says nColumns={n} (row {row})",
+                    labels.len()
+                ),
+            ));
+        }
+    }
     let find = |name: &str| -> Result<usize> {
         let hits: Vec<usize> = labels
             .iter()
@@ -177,6 +205,20 @@ pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -
         samples.load.push(load);
         rows.push(row);
     }
+    if let Some((n, row)) = declared[0] {
+        if n != rows.len() {
+            return Err(gait_error(
+                path,
+                rows.last().copied().unwrap_or(label_row),
+                "nRows",
+                format!(
+                    "{} data rows, but the header says nRows={n} (row {row}): a truncated or \
+                     edited file?",
+                    rows.len()
+                ),
+            ));
+        }
+    }
     let source = format!(
         "OpenSim storage {path} (flexion `{}`{}, {})",
         mapping.flexion,
@@ -203,6 +245,6 @@ pub fn parse(text: &str, path: &str, mapping: &StoMapping, opts: &GaitOptions) -
 
 /// Read a `.sto`/`.mot` file (see [`parse`]).
 pub fn read(path: &Path, mapping: &StoMapping, opts: &GaitOptions) -> Result<Gait> {
-    let text = crate::limits::GAIT_TABLE.read_text(path)?;
+    let text = super::read_table_text(path)?;
     parse(&text, &path.display().to_string(), mapping, opts)
 }
