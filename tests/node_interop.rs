@@ -53,8 +53,9 @@ fn cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled() {
     println!("{out}");
     assert!(ok, "Cyclone peer reported failures:\n{out}");
     // Exactly what the peer sent: NaN flexion + NaN load, flexion 3.0 and -1.0 rad,
-    // a 30 kN force, a 5 kN·m moment.
+    // a 30 kN force, a 5 kN·m moment, a load whose payload ends after its header.
     use knee_ros::input::Rejection::*;
+    assert_eq!(summary.inputs.dropped(Undecodable), 1);
     assert_eq!(summary.inputs.dropped(NotFinite), 2);
     assert_eq!(summary.inputs.dropped(FlexionOutOfRange), 2);
     assert_eq!(summary.inputs.dropped(AbsurdForce), 1);

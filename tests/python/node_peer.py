@@ -29,8 +29,8 @@ from cyclonedds.util import duration
 
 from node_types import (
     ContactState, DiagnosticArray, Float64, Header, Log, MarkerArray, PointCloud2,
-    PoseStamped, TFMessage, Time, TwistStamped, Vector3, WearState, Wrench,
-    WrenchStamped, cloud_fields, stamp_s,
+    PoseStamped, TFMessage, Time, TruncatedWrenchStamped, TwistStamped, Vector3,
+    WearState, Wrench, WrenchStamped, cloud_fields, stamp_s,
 )
 
 RELIABLE = Qos(
@@ -68,6 +68,7 @@ def flexion(t):
 
 class Peer:
     def __init__(self, domain):
+        self.domain = domain
         self.dp = DomainParticipant(domain)
         self.readers = {}
         self.got = {}
@@ -302,6 +303,15 @@ def faults_scenario(peer):
             header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia"),
             wrench=Wrench(force=Vector3(x=fx, y=fy, z=0.0), torque=Vector3(x=m, y=0.0, z=0.0))))
         peer.run(0.02, t0, normal)
+    # A load whose payload ends after its header (a truncated CDR payload), from a
+    # second participant: one participant cannot have the topic with two types.
+    dp2 = DomainParticipant(peer.domain)
+    w_trunc = DataWriter(dp2, Topic(dp2, "rt/knee/femur_load", TruncatedWrenchStamped), qos=RELIABLE)
+    time.sleep(0.5)
+    ns = time.time_ns()
+    w_trunc.write(TruncatedWrenchStamped(
+        header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia")))
+    peer.run(0.3, t0, normal)
     # A valid load stamped on another time base (a bag's 1970 stamps on a wall clock).
     peer.w_load.write(WrenchStamped(
         header=Header(stamp=Time(sec=5, nanosec=0), frame_id="tibia"),
@@ -333,6 +343,8 @@ def faults_scenario(peer):
         check(int(last["dropped_absurd_moment"]) == 1, "dropped_absurd_moment")
         check(int(last["dropped_off_clock"]) == 1, f"dropped_off_clock {last['dropped_off_clock']}")
         check(int(last["dropped_stale"]) == 0, f"dropped_stale {last['dropped_stale']}")
+        check(int(last.get("dropped_undecodable", -1)) == 1,
+              f"dropped_undecodable {last.get('dropped_undecodable')}")
         check(any(s.level == 1 and "dropped" in s.message for _, s, _ in ins), "no WARN for dropped inputs")
         check(any(s.level == 1 and "holding" in s.message for _, s, _ in ins), "no WARN for the input timeout")
     state = [(w, s, v) for (w, s, v) in sts if s.name == "knee_sim: state"]

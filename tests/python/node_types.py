@@ -106,6 +106,13 @@ class WrenchStamped(IdlStruct, typename=_n("geometry_msgs", "WrenchStamped")):
 
 
 @dataclass
+class TruncatedWrenchStamped(IdlStruct, typename=_n("geometry_msgs", "WrenchStamped")):
+    """A fault: the WrenchStamped type name with only its header, so a reader of the
+    real type gets a payload that ends before the wrench (a truncated CDR payload)."""
+    header: Header = field(default_factory=Header)
+
+
+@dataclass
 class Transform(IdlStruct, typename=_n("geometry_msgs", "Transform")):
     translation: Vector3 = field(default_factory=Vector3)
     rotation: Quaternion = field(default_factory=Quaternion)

@@ -83,6 +83,9 @@ pub enum Rejection {
     Stale,
     /// Stamp more than [`OFF_CLOCK`] from the node's clock.
     OffClock,
+    /// The message's bytes do not decode as its type (a truncated or foreign CDR
+    /// payload).
+    Undecodable,
 }
 
 impl Rejection {
@@ -95,6 +98,7 @@ impl Rejection {
             Rejection::FlexionOutOfRange => "flexion outside -0.5…2.5 rad",
             Rejection::Stale => "stamp older than the newest sample",
             Rejection::OffClock => "stamp more than 60 s away from the node's clock",
+            Rejection::Undecodable => "payload that does not decode (truncated or another type)",
         }
     }
 
@@ -107,17 +111,19 @@ impl Rejection {
             Rejection::FlexionOutOfRange => "dropped_flexion_range",
             Rejection::Stale => "dropped_stale",
             Rejection::OffClock => "dropped_off_clock",
+            Rejection::Undecodable => "dropped_undecodable",
         }
     }
 
     /// Every rejection kind.
-    pub const ALL: [Rejection; 6] = [
+    pub const ALL: [Rejection; 7] = [
         Rejection::NotFinite,
         Rejection::AbsurdForce,
         Rejection::AbsurdMoment,
         Rejection::FlexionOutOfRange,
         Rejection::Stale,
         Rejection::OffClock,
+        Rejection::Undecodable,
     ];
 }
 
@@ -163,6 +169,11 @@ pub struct InputBuffer {
 impl InputBuffer {
     pub fn new() -> InputBuffer {
         InputBuffer::default()
+    }
+
+    /// Count a sample dropped before it could be pushed (it did not decode).
+    pub fn reject(&mut self, r: Rejection) {
+        self.count(r);
     }
 
     fn count(&mut self, r: Rejection) -> Rejection {

@@ -259,7 +259,10 @@ pub(crate) fn subscription_thread(
                             _ => side.log.limited(LogLevel::Warn, "noclock", "flexion before the first /clock: dropped"),
                         }
                     }
-                    Err(e) => side.log.limited(LogLevel::Warn, "flexread", &format!("flexion read error: {e:?}")),
+                    Err(e) => {
+                        side.inputs.lock().reject(Rejection::Undecodable);
+                        side.log.limited(LogLevel::Warn, "flexread", &format!("flexion dropped, its payload does not decode: {e:?}"));
+                    }
                 },
                 m = load_s.select_next_some() => match m {
                     Ok((msg, info)) => {
@@ -267,7 +270,10 @@ pub(crate) fn subscription_thread(
                         let sent = info.source_timestamp().map_or(ns, |t| t.to_nanos());
                         side.load(&msg, ns, sent);
                     }
-                    Err(e) => side.log.limited(LogLevel::Warn, "loadread", &format!("load read error: {e:?}")),
+                    Err(e) => {
+                        side.inputs.lock().reject(Rejection::Undecodable);
+                        side.log.limited(LogLevel::Warn, "loadread", &format!("load dropped, its payload does not decode: {e:?}"));
+                    }
                 },
                 m = clock_s.select_next_some() => match m {
                     Ok((c, _info)) => {
