@@ -625,6 +625,86 @@ fn one_flipped_bit_in_a_chunk_opcode_is_caught_by_every_reader() {
     assert_eq!(r.messages_kept, n);
 }
 
+/// Found by tests/fuzz_parsers.rs: inside a chunk, a record length of about 2^56 made
+/// the `mcap` crate's chunk reader reserve that much (an abort, out of memory). The
+/// hand-made uncompressed case, and the fuzzer's own zstd case.
+#[test]
+fn a_huge_record_length_inside_a_chunk_is_damage_not_an_abort() {
+    let dir = record_scratch("chunk_len");
+    let path = dir.join("nocrc.mcap");
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .calculate_chunk_crcs(false)
+        .profile("ros2")
+        .create(std::io::BufWriter::new(
+            std::fs::File::create(&path).unwrap(),
+        ))
+        .unwrap();
+    let cid = w
+        .add_channel(0, "/knee/flexion_angle", "cdr", &Default::default())
+        .unwrap();
+    for i in 0..20u64 {
+        let header = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: 0,
+            log_time: i,
+            publish_time: i,
+        };
+        w.write_to_known_channel(&header, &[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+            .unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let c = mcap_summary(&path).chunk_indexes[0].clone();
+    // The first record inside the chunk: after the chunk's opcode, length and header
+    // (times, sizes, CRC 0, empty compression name, records length).
+    let inner = c.chunk_start_offset as usize + 9 + 8 + 8 + 8 + 4 + 4 + 8;
+    bytes[inner + 1..inner + 9].copy_from_slice(&(1u64 << 56).to_le_bytes());
+    let bad = dir.join("huge.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let msg = bad_message(record::info(&bad).unwrap_err());
+    assert!(
+        msg.contains(&format!("chunk at byte {}", c.chunk_start_offset)),
+        "{msg}"
+    );
+    assert!(record::Reader::open(&bad).unwrap().any(|m| m.is_err()));
+    let r = record::recover(&bad, dir.join("huge.out.mcap")).unwrap();
+    assert_eq!(r.dropped.len(), 1, "{r:?}");
+    // The case the fuzzer found (a zstd chunk), kept as it was: an abort before.
+    let found =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz/chunk_inner_length_oom.mcap");
+    let msg = bad_message(record::info(&found).unwrap_err());
+    assert!(msg.starts_with("damaged"), "{msg}");
+    assert!(record::Reader::open(&found).unwrap().any(|m| m.is_err()));
+    record::recover(&found, dir.join("found.out.mcap")).unwrap();
+}
+
+/// Found by tests/fuzz_parsers.rs: a summary record whose length field is u64::MAX
+/// made the summary walk overflow (a panic in `info`, the reader and recovery).
+#[test]
+fn a_summary_record_length_of_u64_max_is_damage_not_a_panic() {
+    let dir = record_scratch("summary_len");
+    let good = dir.join("good.mcap");
+    let n = record_flexion(&good, 2);
+    let mut bytes = std::fs::read(&good).unwrap();
+    let len = bytes.len();
+    let s_start = u64::from_le_bytes(bytes[len - 28..len - 20].try_into().unwrap()) as usize;
+    bytes[s_start + 1..s_start + 9].copy_from_slice(&u64::MAX.to_le_bytes());
+    let bad = dir.join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    // The sequential scan meets the record first: it runs past the end of the file.
+    let msg = bad_message(record::info(&bad).unwrap_err());
+    assert!(
+        msg.contains(&format!("inside the record at byte {s_start}")),
+        "{msg}"
+    );
+    assert!(record::Reader::open(&bad).unwrap().any(|m| m.is_err()));
+    let r = record::recover(&bad, dir.join("bad.out.mcap")).unwrap();
+    assert_eq!(r.messages_kept, n);
+    assert!(!r.is_clean(), "{r:?}");
+}
+
 #[test]
 fn corrupted_attachment_is_reported_and_recovery_keeps_the_others() {
     let dir = record_scratch("attach");

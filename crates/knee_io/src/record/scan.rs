@@ -278,10 +278,16 @@ impl Scanner {
 }
 
 /// A chunk record decoded: its header and the records inside, all checked (the CRC of the
-/// uncompressed records when the writer stored one).
+/// uncompressed records when the writer stored one, before any record is returned).
+///
+/// Decoded with the `mcap` crate's linear reader fed this one record, so that the
+/// records inside are bounded by [`knee_core::limits::MCAP_RECORD`]: the crate's
+/// `ChunkReader` has no such limit, and a damaged length field inside a chunk made it
+/// reserve 7.2e16 bytes (found by tests/fuzz_parsers.rs).
 pub fn decode_chunk(body: &[u8]) -> Result<(ChunkHeader, Vec<Record<'static>>), String> {
-    let (header, data) = match mcap::parse_record(op::CHUNK, body).map_err(|e| e.to_string())? {
-        Record::Chunk { header, data } => (header, data),
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let header = match mcap::parse_record(op::CHUNK, body).map_err(|e| e.to_string())? {
+        Record::Chunk { header, .. } => header,
         _ => return Err("not a chunk".into()),
     };
     let limit = knee_core::limits::MCAP_RECORD.bytes;
@@ -293,10 +299,33 @@ pub fn decode_chunk(body: &[u8]) -> Result<(ChunkHeader, Vec<Record<'static>>), 
             knee_core::limits::MCAP_RECORD.what
         ));
     }
-    let reader = mcap::read::ChunkReader::new(header.clone(), &data).map_err(|e| e.to_string())?;
+    let mut framed = Vec::with_capacity(9 + body.len());
+    framed.push(op::CHUNK);
+    framed.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    framed.extend_from_slice(body);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(limit as usize),
+    );
+    let mut fed = 0usize;
     let mut records = Vec::new();
-    for r in reader {
-        records.push(r.map_err(|e| e.to_string())?.into_owned());
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| e.to_string())? {
+            LinearReadEvent::ReadRequest(n) => {
+                let n = n.min(framed.len() - fed);
+                reader.insert(n).copy_from_slice(&framed[fed..fed + n]);
+                reader.notify_read(n);
+                fed += n;
+            }
+            LinearReadEvent::Record { data, opcode } => records.push(
+                mcap::parse_record(opcode, data)
+                    .map_err(|e| e.to_string())?
+                    .into_owned(),
+            ),
+        }
     }
     Ok((header, records))
 }
@@ -351,8 +380,10 @@ impl Scanner {
         let mut at = 0usize;
         while at + 9 <= summary.len() {
             let opcode = summary[at];
-            let len = u64::from_le_bytes(summary[at + 1..at + 9].try_into().ok()?) as usize;
-            let body = summary.get(at + 9..at.checked_add(9 + len)?)?;
+            let len = u64::from_le_bytes(summary[at + 1..at + 9].try_into().ok()?);
+            // A damaged length can be anything up to u64::MAX.
+            let end = at.checked_add(9)?.checked_add(usize::try_from(len).ok()?)?;
+            let body = summary.get(at + 9..end)?;
             match mcap::parse_record(opcode, body) {
                 Ok(Record::ChunkIndex(ci)) if opcode == op::CHUNK_INDEX => {
                     out.chunk_indexes.push(ci)
@@ -360,7 +391,7 @@ impl Scanner {
                 Ok(Record::Statistics(st)) if opcode == op::STATISTICS => out.statistics = Some(st),
                 _ => {}
             }
-            at += 9 + len;
+            at = end;
         }
         Some(out)
     }
