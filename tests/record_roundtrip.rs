@@ -236,12 +236,15 @@ fn a_looping_replay_restarts_the_node_and_its_duration_still_ends_it() {
         return;
     }
     const LOOP_DOMAIN: &str = "68";
-    // The bundled bag is 5.5 s long; at rate 2, 7 s of bag time take 3.5 s of wall time.
+    // The bundled bag is 5.5 s long; at rate 1, 7 s of bag time take 7 s of wall time.
+    // Rate 1 and a 2 mm mesh keep the physics ahead of the clock with margin (about
+    // 2.5× real time in the test build on one core; at rate 2 and 1 mm it fell behind
+    // on a busy machine, and this test is about the clock, not about speed).
     let mut node = knee_sim()
         .env("ROS_DOMAIN_ID", LOOP_DOMAIN)
         .args(["node", "--duration", "7"])
         .args(["--ros-args", "-p", "use_sim_time:=true"])
-        .args(["-p", "contact.mesh_size:=0.001", "--"])
+        .args(["-p", "contact.mesh_size:=0.002", "--"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -255,7 +258,7 @@ fn a_looping_replay_restarts_the_node_and_its_duration_still_ends_it() {
             "--clock",
             "--loop",
             "--rate",
-            "2",
+            "1",
         ])
         .args(["--wait-for-subscribers", "20"])
         .stdout(Stdio::null())
