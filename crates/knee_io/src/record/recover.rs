@@ -307,13 +307,16 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
                 };
                 // A chunk the summary knows: its body may be intact behind the damage.
                 if let Some(&length) = index.get(&offset) {
-                    if let Some(records) = indexed_chunk(&mut s, offset, length) {
-                        report.chunks_kept += 1;
-                        report.chunks_from_index += 1;
-                        for r in records {
-                            take(r, &mut defs, &mut messages);
-                        }
-                        s.seek(offset + length).map_err(|e| Error::io(input, e))?;
+                    if read_indexed(
+                        &mut s,
+                        offset,
+                        length,
+                        &mut defs,
+                        &mut messages,
+                        &mut report,
+                    )
+                    .map_err(|e| Error::io(input, e))?
+                    {
                         last_dropped_chunk = None;
                         continue;
                     }
@@ -332,14 +335,16 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
         // flipped bit), the chunk is read from the index.
         if rec.opcode != op::CHUNK {
             if let Some(&length) = index.get(&rec.offset) {
-                if let Some(records) = indexed_chunk(&mut s, rec.offset, length) {
-                    report.chunks_kept += 1;
-                    report.chunks_from_index += 1;
-                    for r in records {
-                        take(r, &mut defs, &mut messages);
-                    }
-                    s.seek(rec.offset + length)
-                        .map_err(|e| Error::io(input, e))?;
+                if read_indexed(
+                    &mut s,
+                    rec.offset,
+                    length,
+                    &mut defs,
+                    &mut messages,
+                    &mut report,
+                )
+                .map_err(|e| Error::io(input, e))?
+                {
                     last_dropped_chunk = None;
                     continue;
                 }
@@ -496,6 +501,28 @@ fn corrupt(rec: &scan::RawRecord, what: &str, why: Option<mcap::McapError>) -> D
         reason: format!("corrupt {what} ({why})"),
         messages: None,
     }
+}
+
+/// Keep the chunk the summary places at `offset` (`length` bytes) if its body decodes,
+/// and continue after it; false (nothing changed) if it does not.
+fn read_indexed(
+    s: &mut Scanner,
+    offset: u64,
+    length: u64,
+    defs: &mut Definitions,
+    messages: &mut Pending,
+    report: &mut RecoverReport,
+) -> std::io::Result<bool> {
+    let Some(records) = indexed_chunk(s, offset, length) else {
+        return Ok(false);
+    };
+    report.chunks_kept += 1;
+    report.chunks_from_index += 1;
+    for r in records {
+        take(r, defs, messages);
+    }
+    s.seek(offset + length)?;
+    Ok(true)
 }
 
 /// The records of the chunk the summary places at `offset` with `length` bytes, read
