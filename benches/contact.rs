@@ -1,7 +1,10 @@
 //! Contact evaluation benchmark (a bench binary that prints figures; not a timed test).
 //!
 //! `cargo bench --bench contact` (add `-- --quick` for fewer samples, `-- --gc6` for the
-//! 6th Grand Challenge implant too). For h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
+//! 6th Grand Challenge implant too: its "DM" contact meshes `Femoral_Component_contact.stl`
+//! and `Tibial_Insert_contact.stl`, from OpenSim-JAM's jam-resources (Apache-2.0, not
+//! bundled), read from the folder `KNEE_SIM_GC6_DIR` names, else from
+//! `reference/gc6_dm` in a `shared` folder beside the checkout). For h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
 //! one contact evaluation (detect → pressures → friction → resultants) per state of a
 //! gait-like sequence sampled every 1e-4 s (an RKF45 step), single thread, timed one by
 //! one, three times from the same start keeping each evaluation's fastest time (the
@@ -267,12 +270,19 @@ fn main() {
     }
     if with_gc6 {
         let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let dir = [root.join("../shared"), root.join("../../shared")]
+        let dir = std::env::var_os("KNEE_SIM_GC6_DIR")
+            .map(std::path::PathBuf::from)
             .into_iter()
-            .map(|b| b.join("reference/gc6_dm"))
-            .find(|d| d.exists());
+            .chain(
+                [root.join("../shared"), root.join("../../shared")]
+                    .into_iter()
+                    .map(|b| b.join("reference/gc6_dm")),
+            )
+            .find(|d| d.join("Femoral_Component_contact.stl").exists());
         match dir {
-            None => eprintln!("note: reference/gc6_dm not found, no GC6 figures"),
+            None => eprintln!(
+                "note: the GC6 meshes were not found (set KNEE_SIM_GC6_DIR), no GC6 figures"
+            ),
             Some(d) => {
                 for h in [0.0006, 0.0004, 0.0002] {
                     let mut p = Params::default();
