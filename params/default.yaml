@@ -70,7 +70,7 @@ knee_sim:
         posterior_distal_radius: 0.0273  # m, Posterior-distal sagittal radius
         posterior_radius: 0.018          # m, Posterior sagittal radius (high flexion)
         thickness: 0.008                 # m, Shell thickness of the component
-      femur_stl: ""                      # path, femoral component STL; empty = built-in implant
+      femur_stl: ""                      # path, femoral component STL; empty = the implant `implant` names
       flexion_max: 2.45                  # rad, Largest such flexion angle
       flexion_min: -0.35                 # rad, Smallest flexion angle at which femoral facets are kept if they can face the insert
       insert:
@@ -88,12 +88,14 @@ knee_sim:
         notch_depth: 0.01                # m, Depth of the posterior notch
         notch_width: 0.016               # m, Width of the posterior (PCL) notch
         sagittal_radius: 0.058           # m, Sagittal radius of each dish
-      insert_stl: ""                     # path, tibial insert STL; empty = built-in implant
+      implant: builtin                   # builtin | gc6_dm (the bundled 6th Grand Challenge implant, frame and side handled)
+      insert_stl: ""                     # path, tibial insert STL; empty = the implant `implant` names
       knot_spacing: 0.001                # m, Knot spacing of the B-spline fitted to the insert's bearing surface
       mesh_tolerance: 1e-6               # m, Chordal tolerance of the built-in implant's meshes
       smoothing_iterations: 0            # Laplacian smoothing passes over both surfaces (paper §5.3); 0 = off
       smoothing_lambda: 0.5              # Laplacian smoothing factor λ
       smoothing_mu: 0.0                  # Taubin's second factor μ (negative; 0 = plain Laplacian)
+      stl_refine: 4                      # Phong refinement of STL meshes: each facet split into n² on its smooth patch; 1 = off
       stl_frame: as_is                   # Axis mapping of the STL files: `as_is`, `rotate_y_180`, `mirror_x`
       stl_units: m                       # Units of the STL files, `m` or `mm`
     ligaments:

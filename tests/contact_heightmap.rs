@@ -2,13 +2,9 @@
 //! sweep of poses on the built-in implant and the real GC6 implant; the SIMD kernel
 //! against the scalar one; coherence and block culling against full passes.
 
-mod support;
-
-use support::gc6_dir;
-
 use knee_core::contact::simd::Kernel;
 use knee_core::contact::{sequence, ContactModel, FemurState, NoFriction};
-use knee_core::geometry::StlFrame;
+use knee_core::geometry::ImplantKind;
 use knee_core::kinematics;
 use knee_core::SimParams as Params;
 use nalgebra::Vector3;
@@ -19,15 +15,10 @@ fn builtin(h: f64) -> ContactModel {
     ContactModel::new(&p.contact, &p.geometry, p.body.side).unwrap()
 }
 
+/// The bundled GC6 implant (`geometry.implant: gc6_dm`).
 fn gc6(h: f64) -> Option<ContactModel> {
-    let d = gc6_dir()?;
     let mut p = Params::default();
-    p.geometry.femur_stl = d
-        .join("Femoral_Component_contact.stl")
-        .display()
-        .to_string();
-    p.geometry.insert_stl = d.join("Tibial_Insert_contact.stl").display().to_string();
-    p.geometry.stl_frame = StlFrame::RotateY180;
+    p.geometry.implant = ImplantKind::Gc6Dm;
     p.contact.mesh_size = h;
     Some(ContactModel::new(&p.contact, &p.geometry, p.body.side).unwrap())
 }
@@ -304,14 +295,8 @@ fn meshed_sphere_through_the_height_map_matches_the_closed_form() {
 #[test]
 fn coherence_gives_the_same_contacts_as_full_passes_on_the_gc6_implant() {
     let Some(full) = gc6(0.0006) else { return };
-    let d = gc6_dir().unwrap();
     let mut p = Params::default();
-    p.geometry.femur_stl = d
-        .join("Femoral_Component_contact.stl")
-        .display()
-        .to_string();
-    p.geometry.insert_stl = d.join("Tibial_Insert_contact.stl").display().to_string();
-    p.geometry.stl_frame = StlFrame::RotateY180;
+    p.geometry.implant = ImplantKind::Gc6Dm;
     p.contact.mesh_size = 0.0006;
     p.contact.coherence = false;
     let imp = knee_core::geometry::Implant::new(&p.geometry, p.body.side).unwrap();

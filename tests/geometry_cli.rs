@@ -48,6 +48,8 @@ fn writes_two_stls_that_load_back_through_the_stl_path() {
     let mut p = Params::default();
     p.geometry.femur_stl = f.display().to_string();
     p.geometry.insert_stl = i.display().to_string();
+    // the same facets, not refined (the built-in meshes are already fine)
+    p.geometry.stl_refine = 1;
     let loaded = Implant::new(&p.geometry, p.body.side).unwrap();
     assert!(loaded.builtin.is_none());
     assert_eq!(loaded.warnings().count(), 0, "{:?}", loaded.reports);

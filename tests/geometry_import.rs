@@ -232,15 +232,20 @@ fn builtin_grid_counts_and_fit_residual() {
         assert!(g.fit.iter().all(|f| f.rms < 2e-6), "{:?}", g.fit);
         // ...and the nodes lie on the analytic insert surface to 2.5 µm wherever the femur
         // bears (the dishes and the eminence's flanks, |Z| ≥ 10 mm, |X| ≤ 20 mm: the gait
-        // keeps the contact within −12…+3 mm); the rounded edges of the eminence's top (radius ≈ 2 mm,
-        // |Z| ≈ 4–8 mm, 2.6 mm from the femur at rest) and of the cap are beyond what
-        // 1 mm knots resolve, to 20 µm
+        // keeps the contact within −12…+3 mm); at the rounded edges of the eminence's top
+        // (radius ≈ 2 mm, |Z| ≈ 4–8 mm) and of the cap, which 1 mm knots do not resolve,
+        // the nodes stand on the mesh (chordal tolerance 1 µm) wherever the fit misses it
+        // by more than 5 µm, so they are within 5 µm of the mesh everywhere; the mesh
+        // itself deviates from the analytic surface by up to 10 µm on the blends of the
+        // eminence's top (|Z| ≈ 4.5–5 mm: its 1 µm chordal tolerance is not met there), so
+        // off the bearing regions the bound is 5 + 10 = 15 µm (it was 20 µm before the
+        // nodes fell back to the mesh)
         let ins = &Params::default().geometry.insert;
         for n in &g.nodes {
             let p = n.position;
             let err = (p.y - knee_core::geometry::builtin::insert_height(ins, p.x, p.z)).abs();
             let bears = p.z.abs() >= 0.010 && p.x.abs() <= 0.020;
-            let bound = if bears { 2.5e-6 } else { 20e-6 };
+            let bound = if bears { 2.5e-6 } else { 15e-6 };
             assert!(
                 err < bound,
                 "node at {p:?} lies {err:e} m off the analytic surface"
@@ -290,9 +295,16 @@ fn gc6_implant_loads_in_the_knee_sim_frame() {
         (low - 0.006).abs() < 3e-4,
         "dwell ≈ 6 mm above the base: {low}"
     );
-    // the as-is frame puts the trochlea posterior: a different implant, still loadable
+    // the as-is frame puts the trochlea posterior: still loadable, with a warning
     p.geometry.stl_frame = StlFrame::AsIs;
-    assert!(Implant::new(&p.geometry, p.body.side).is_ok());
+    let reversed = Implant::new(&p.geometry, p.body.side).unwrap();
+    assert!(
+        reversed
+            .warnings()
+            .any(|w| w.contains("looks reversed anterior–posterior")),
+        "{:?}",
+        reversed.reports
+    );
 }
 
 #[test]

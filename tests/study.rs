@@ -231,6 +231,7 @@ impl CaseRunner for AnalyticDouble {
             sim_time_s: t0 + CYCLE,
             steps_accepted: 1000,
             steps_rejected: 3,
+            warnings: Vec::new(),
         })
     }
 }

@@ -99,6 +99,9 @@ impl SimulateArgs {
         let gait = self.source.load(&params)?;
         let cycle = cycle_period(Some(&gait), &params.sim.gait);
         let mut sim = Simulation::from_params(&params.sim)?;
+        for w in &sim.warnings {
+            eprintln!("warning: {w}");
+        }
         sim.rest_on_insert(&gait)?;
         let recorder = match &self.out {
             Some(p) => Some(Recorder::create(

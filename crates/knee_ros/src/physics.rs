@@ -58,6 +58,12 @@ pub trait NodePhysics: Send {
 
     /// The implant surfaces, published once (transient-local) for display.
     fn surfaces(&self) -> Vec<Surface>;
+
+    /// What the model's construction found doubtful (implant repairs, placement), one
+    /// line each; the node logs them as warnings at start.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Mesh sizes the `coarsen` overrun policy steps through [m].
@@ -185,5 +191,9 @@ impl NodePhysics for DriverPhysics {
 
     fn surfaces(&self) -> Vec<Surface> {
         self.surfaces.clone()
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        self.driver.sim.warnings.clone()
     }
 }

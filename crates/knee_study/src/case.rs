@@ -195,6 +195,9 @@ pub struct CaseOutput {
     pub steps_accepted: u64,
     /// Rejected integrator steps.
     pub steps_rejected: u64,
+    /// What the model's construction found doubtful (implant repairs, placement), one
+    /// line each; the study prints each distinct line once.
+    pub warnings: Vec<String>,
 }
 
 /// Runs one case of a study: one simulation, on the calling thread (a study runs

@@ -100,6 +100,7 @@ pub fn run_cases(study: &Study, runner: &dyn CaseRunner, opts: &RunOptions) -> S
     let running = Mutex::new(Vec::<usize>::new());
     let results: Mutex<Vec<Option<CaseResult>>> = Mutex::new(vec![None; n]);
     let next = AtomicUsize::new(0);
+    let warned = Mutex::new(std::collections::HashSet::<String>::new());
     let lock = |m: &Mutex<Vec<f64>>| {
         let g = m.lock().unwrap_or_else(|p| p.into_inner());
         g.iter().sum::<f64>()
@@ -154,12 +155,25 @@ pub fn run_cases(study: &Study, runner: &dyn CaseRunner, opts: &RunOptions) -> S
                     ),
                     Err(e) => format!("case {}: FAILED: {e}", case.name),
                 };
-                if bar.is_hidden() {
-                    if opts.progress {
-                        eprintln!("{line}");
+                let mut lines = Vec::new();
+                if let Ok(o) = &outcome {
+                    let mut seen = warned.lock().unwrap_or_else(|p| p.into_inner());
+                    for w in &o.warnings {
+                        if seen.insert(w.clone()) {
+                            lines.push(format!("warning: case {}: {w}", case.name));
+                        }
                     }
-                } else {
-                    bar.println(line);
+                }
+                lines.push(line);
+                for line in lines {
+                    if bar.is_hidden() {
+                        // warnings always; the progress lines when asked
+                        if opts.progress || line.starts_with("warning:") {
+                            eprintln!("{line}");
+                        }
+                    } else {
+                        bar.println(line);
+                    }
                 }
                 progress(1.0);
                 {

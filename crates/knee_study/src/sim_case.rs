@@ -102,6 +102,7 @@ impl CaseRunner for SimCaseRunner {
         let gait = load_gait(params, request)?;
         let cycle = cycle_period(Some(&gait), &params.sim.gait);
         let mut sim = Simulation::from_params(&params.sim)?;
+        let warnings = sim.warnings.clone();
         sim.rest_on_insert(&gait)?;
         let rates = SampleRates {
             pose: params.publish_rate,
@@ -159,6 +160,7 @@ impl CaseRunner for SimCaseRunner {
             sim_time_s: d.sim.state.t - t0,
             steps_accepted: st.accepted,
             steps_rejected: st.rejected,
+            warnings,
         })
     }
 }

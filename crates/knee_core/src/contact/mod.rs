@@ -475,6 +475,7 @@ pub struct ContactModel {
     /// `contact.max_penetration` [m].
     max_penetration: f64,
     rest: FemurState,
+    warnings: Vec<String>,
 }
 
 impl std::fmt::Debug for ContactModel {
@@ -530,8 +531,76 @@ impl ContactModel {
             Detection::HeightMap => Some(build_maps(&implant.femur, implant.medial_positive_z, c)?),
         };
         let mut m = Self::assemble(grid, Box::new(surface), maps, c)?;
-        m.rest = m.find_rest_state();
+        let source = &implant.reports[0].source;
+        m.rest = m.find_rest_state().ok_or_else(|| {
+            let f = m.surface.bounds();
+            let (lo, hi) = m.grid_footprint();
+            Error::Geometry {
+                path: source.clone(),
+                message: format!(
+                    "the femoral component is nowhere above the insert: lowered straight down with the knee extended it would never touch it (femur X {:.1} to {:.1} mm, Z {:.1} to {:.1} mm about its origin; insert surface X {:.1} to {:.1} mm, Z {:.1} to {:.1} mm). The femur frame's origin must lie above the insert's, X anterior, Y superior: check the STL files' placement and geometry.stl_frame",
+                    f.min.x * 1e3, f.max.x * 1e3, f.min.z * 1e3, f.max.z * 1e3,
+                    lo[0] * 1e3, hi[0] * 1e3, lo[1] * 1e3, hi[1] * 1e3,
+                ),
+            }
+        })?;
+        m.warnings = implant.warnings().cloned().collect();
+        let placement = m.placement_warnings(source);
+        m.warnings.extend(placement);
         Ok(m)
+    }
+
+    /// X and Z bounds of the tibial grid's nodes [m]: (min X, min Z), (max X, max Z).
+    fn grid_footprint(&self) -> ([f64; 2], [f64; 2]) {
+        let mut lo = [f64::MAX; 2];
+        let mut hi = [f64::MIN; 2];
+        for n in &self.grid.nodes {
+            lo = [lo[0].min(n.position.x), lo[1].min(n.position.z)];
+            hi = [hi[0].max(n.position.x), hi[1].max(n.position.z)];
+        }
+        (lo, hi)
+    }
+
+    /// What the implant's import and the placement check found doubtful, one line each
+    /// (the runs print them as warnings): import repairs, a rest pose far from the
+    /// insert frame's origin, a condyle that does not reach its dish.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Placement checks at the rest pose: the femur rests within 10 mm (AP) and 8 mm (ML)
+    /// of the insert frame's origin, and pressed 0.2 mm further down both condyles touch.
+    fn placement_warnings(&self, source: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        let rest = self.rest;
+        let (x, z) = (rest.position.x, rest.position.z);
+        if x.abs() > 0.010 || z.abs() > 0.008 {
+            out.push(format!(
+                "{source}: the femur rests at X = {:.1} mm, Z = {:.1} mm, far from the insert frame's origin (knee_sim expects the parts placed so that it rests within about 10 mm AP and 8 mm ML of it); check the STL files' placement",
+                x * 1e3,
+                z * 1e3
+            ));
+        }
+        let mut pressed = rest;
+        pressed.position.y -= 2e-4;
+        let mut touching = [0usize; 2];
+        for (i, n) in self.grid.nodes.iter().enumerate() {
+            if self.depth(i, &pressed, 0.0).is_some() {
+                touching[n.condyle.index()] += 1;
+            }
+        }
+        for c in Condyle::BOTH {
+            if touching[c.index()] == 0 {
+                let other = touching[1 - c.index()];
+                out.push(format!(
+                    "{source}: the {} condyle does not reach its dish: pressed 0.2 mm into the insert from rest, {other} nodes touch under the {} condyle and none under the {} one; check body.side, the placement of the parts and geometry.stl_frame",
+                    c.name(),
+                    Condyle::BOTH[1 - c.index()].name(),
+                    c.name()
+                ));
+            }
+        }
+        out
     }
 
     /// Build from a grid and any femoral surface (tests: spheres, flat faces), with
@@ -562,6 +631,7 @@ impl ContactModel {
         };
         Ok(ContactModel {
             rest: FemurState::at_rest(Vector3::zeros(), Vector3::zeros()),
+            warnings: Vec::new(),
             grid,
             soa,
             stiffness,
@@ -1271,7 +1341,8 @@ impl ContactModel {
     /// first touch under a vertical approach is `Y*(X, Z) = max over nodes of
     /// (Y_node − b(x_node − X, z_node − Z))`, with `b` the femoral surface's lower
     /// envelope (sampled every 0.25 mm, bilinear); (X, Z) minimise Y* by a pattern search.
-    fn find_rest_state(&self) -> FemurState {
+    /// `None` if the femur, lowered straight down, would touch no node.
+    fn find_rest_state(&self) -> Option<FemurState> {
         let b = self.surface.bounds();
         let h = 2.5e-4;
         let nx = ((b.max.x - b.min.x) / h).ceil() as usize + 2;
@@ -1307,7 +1378,7 @@ impl ContactModel {
         let (mut xo, mut zo) = (0.0, 0.0);
         let mut y = ystar(xo, zo);
         if !y.is_finite() {
-            return FemurState::at_rest(Vector3::zeros(), Vector3::zeros());
+            return None;
         }
         let mut step = 2e-3;
         while step > 1e-7 {
@@ -1326,7 +1397,10 @@ impl ContactModel {
                 step *= 0.5;
             }
         }
-        FemurState::at_rest(Vector3::new(xo, y, zo), Vector3::zeros())
+        Some(FemurState::at_rest(
+            Vector3::new(xo, y, zo),
+            Vector3::zeros(),
+        ))
     }
 }
 

@@ -10,6 +10,7 @@
 use nalgebra::{Point3, Vector3};
 use parry3d_f64::query::PointQueryWithLocation;
 use parry3d_f64::shape::TriMesh;
+use parry3d_f64::shape::TrianglePointLocation;
 
 use crate::geometry::{Bounds, Mesh};
 
@@ -44,10 +45,21 @@ pub trait FemurSurface: Send + Sync {
 /// The exact distance to a triangle mesh (parry3d `TriMesh` with oriented pseudo-normals
 /// and merged vertices; `project_local_point_and_get_location`). A coarse grid of
 /// distance lower bounds culls points far from the mesh without a BVH query.
+///
+/// **Open boundaries.** Where a mesh is cut (an articular "contact" surface stops at its
+/// rims and at the intercondylar notch) the Euclidean distance to a boundary edge or
+/// vertex flips sign at constant magnitude as a point passes below the edge: the signed
+/// distance would jump by 2|D|, which no motion bound can follow. A point whose closest
+/// feature is a boundary edge or vertex therefore gets the signed distance to the plane
+/// of the facet the query found, which continues the surface beyond its cut and is
+/// continuous across the edge's Voronoi boundary.
 pub struct MeshSurface {
     mesh: TriMesh,
     bounds: Bounds,
     lb: LowerBoundGrid,
+    /// Per triangle: bits 0–2 the edges AB, BC, AC, bits 3–5 the vertices A, B, C that lie
+    /// on an open boundary (parry's feature order).
+    open: Vec<u8>,
 }
 
 impl MeshSurface {
@@ -56,10 +68,12 @@ impl MeshSurface {
         let tm = mesh.to_parry()?;
         let bounds = mesh.bounds()?;
         let lb = LowerBoundGrid::build(&tm, &bounds, 0.002, 0.005);
+        let open = open_features(tm.indices(), tm.vertices().len());
         Some(MeshSurface {
             mesh: tm,
             bounds,
             lb,
+            open,
         })
     }
 
@@ -69,6 +83,44 @@ impl MeshSurface {
     }
 }
 
+/// The open-boundary bits of every triangle (see [`MeshSurface`]).
+fn open_features(indices: &[[u32; 3]], n_vertices: usize) -> Vec<u8> {
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut uses: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+    for t in indices {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[0], t[2])] {
+            *uses.entry(key(a, b)).or_default() += 1;
+        }
+    }
+    let mut vertex_open = vec![false; n_vertices];
+    for (&(a, b), &n) in &uses {
+        if n == 1 {
+            vertex_open[a as usize] = true;
+            vertex_open[b as usize] = true;
+        }
+    }
+    indices
+        .iter()
+        .map(|t| {
+            let mut bits = 0u8;
+            for (e, (a, b)) in [(t[0], t[1]), (t[1], t[2]), (t[0], t[2])]
+                .into_iter()
+                .enumerate()
+            {
+                if uses[&key(a, b)] == 1 {
+                    bits |= 1 << e;
+                }
+            }
+            for (k, v) in t.iter().enumerate() {
+                if vertex_open[*v as usize] {
+                    bits |= 1 << (3 + k);
+                }
+            }
+            bits
+        })
+        .collect()
+}
+
 fn na_p(p: &Point3<f64>) -> parry3d_f64::na::Point3<f64> {
     parry3d_f64::na::Point3::new(p.x, p.y, p.z)
 }
@@ -76,9 +128,26 @@ fn na_p(p: &Point3<f64>) -> parry3d_f64::na::Point3<f64> {
 impl FemurSurface for MeshSurface {
     fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
         let q = na_p(p);
-        let (proj, (tri, _loc)) = self
+        let (proj, (tri, loc)) = self
             .mesh
             .project_local_point_and_get_location_with_max_dist(&q, false, max_dist.abs())?;
+        let bits = self.open[tri as usize];
+        let on_open = match loc {
+            TrianglePointLocation::OnEdge(e, _) => bits & (1 << e) != 0,
+            TrianglePointLocation::OnVertex(v) => bits & (1 << (3 + v)) != 0,
+            _ => false,
+        };
+        if on_open {
+            // beyond the cut: the distance to the facet's plane (see the type's docs)
+            let t = self.mesh.triangle(tri);
+            let sn = (t.b - t.a).cross(&(t.c - t.a));
+            let nn = sn / sn.norm();
+            let d = (q - t.a).dot(&nn);
+            if d > max_dist {
+                return None;
+            }
+            return Some((d, Vector3::new(nn.x, nn.y, nn.z)));
+        }
         let diff = q - proj.point;
         let dist = diff.norm();
         let d = if proj.is_inside { -dist } else { dist };

@@ -6,8 +6,12 @@
 //! uniform grid of spacing `h` on the XZ plane wherever the insert's top surface exists.
 //! Each node carries (global frame, SI):
 //! - its position on the B-spline surface and the surface's upward unit normal
-//!   `n = (−Y_X, 1, −Y_Z)/‖·‖`;
-//! - its area `dA = h²·√(1 + Y_X² + Y_Z²)` (the surface area over its `h × h` cell);
+//!   `n = (−Y_X, 1, −Y_Z)/‖·‖` — or, where the fit misses the mesh by more than
+//!   `fit_tolerance` (5 µm by default: the rims and the eminence's flanks, which a
+//!   least-squares spline with 1 mm knots rounds off by up to ~0.1 mm on the GC6
+//!   insert), on the mesh itself, with the hit facet's normal;
+//! - its area `dA = h²·√(1 + Y_X² + Y_Z²) = h²/n_Y` (the surface area over its `h × h`
+//!   cell);
 //! - the insert thickness `Ξ = Y − Y_base` under it (height above the insert base; the
 //!   global frame's origin is on the underside, so `Y_base = 0`);
 //! - its compartment: medial or lateral.
@@ -51,8 +55,12 @@ pub struct BearingGrid {
     pub surfaces: [BSplineSurface; 2],
     /// Fit residual of each compartment against the mesh samples (medial, lateral).
     pub fit: [FitResidual; 2],
-    /// Largest |B-spline − mesh| over the nodes [m].
+    /// Largest |B-spline − mesh| over the nodes placed on the B-spline [m] (at most
+    /// [`BearingOptions::fit_tolerance`]).
     pub node_residual_max: f64,
+    /// Nodes of each compartment (medial, lateral) placed on the mesh because the fit
+    /// missed it there by more than the tolerance.
+    pub nodes_on_mesh: [usize; 2],
     /// Z of the plane separating the compartments [m].
     pub z_split: f64,
 }
@@ -70,6 +78,9 @@ pub struct BearingOptions {
     pub base_y: f64,
     /// Smallest upward normal component of a facet counted as bearing surface.
     pub min_normal_y: f64,
+    /// Largest |B-spline − mesh| at a node that keeps the node on the B-spline [m];
+    /// beyond it the node is placed on the mesh (its height and facet normal).
+    pub fit_tolerance: f64,
 }
 
 fn geo(message: String) -> Error {
@@ -79,9 +90,8 @@ fn geo(message: String) -> Error {
     }
 }
 
-/// First facet hit by a downward ray at (x, z): its height and upward normal
-/// component, if the facet faces up.
-fn cast_down(tm: &TriMesh, top: f64, x: f64, z: f64) -> Option<(f64, f64)> {
+/// First facet hit by a downward ray at (x, z): its height and unit normal.
+fn cast_down(tm: &TriMesh, top: f64, x: f64, z: f64) -> Option<(f64, Vector3<f64>)> {
     let ray = Ray::new(
         parry3d_f64::na::Point3::new(x, top, z),
         parry3d_f64::na::Vector3::new(0.0, -1.0, 0.0),
@@ -93,8 +103,8 @@ fn cast_down(tm: &TriMesh, top: f64, x: f64, z: f64) -> Option<(f64, f64)> {
     };
     let t = tm.triangle(tri as u32);
     let n = (t.b - t.a).cross(&(t.c - t.a));
-    let ny = n.y / n.norm();
-    Some((top - hit.time_of_impact, ny))
+    let n = n / n.norm();
+    Some((top - hit.time_of_impact, Vector3::new(n.x, n.y, n.z)))
 }
 
 impl BearingGrid {
@@ -132,8 +142,8 @@ impl BearingGrid {
             for k in 0..nsz {
                 let x = b.min.x + i as f64 * ds;
                 let z = b.min.z + k as f64 * ds;
-                if let Some((y, ny)) = cast_down(&tm, top, x, z) {
-                    if ny >= opt.min_normal_y {
+                if let Some((y, n)) = cast_down(&tm, top, x, z) {
+                    if n.y >= opt.min_normal_y {
                         samples[side(z)].push([x, z, y]);
                     }
                 }
@@ -174,20 +184,30 @@ impl BearingGrid {
         let j1 = (b.max.z / h).ceil() as i32 + 1;
         let mut lists: [Vec<BearingNode>; 2] = [Vec::new(), Vec::new()];
         let mut res_max: f64 = 0.0;
+        let mut on_mesh = [0usize; 2];
         for i in i0..i1 {
             for j in j0..j1 {
                 let x = (i as f64 + 0.5) * h;
                 let z = (j as f64 + 0.5) * h;
-                let Some((ymesh, ny)) = cast_down(&tm, top, x, z) else {
+                let Some((ymesh, nmesh)) = cast_down(&tm, top, x, z) else {
                     continue;
                 };
-                if ny < opt.min_normal_y {
+                if nmesh.y < opt.min_normal_y {
                     continue;
                 }
                 let c = side(z);
-                let (y, yx, yz) = surfaces[c].eval(x, z);
-                res_max = res_max.max((y - ymesh).abs());
-                let g = (1.0 + yx * yx + yz * yz).sqrt();
+                let (ys, yx, yz) = surfaces[c].eval(x, z);
+                let miss = (ys - ymesh).abs();
+                // where the fit misses the mesh by more than its tolerance (rims, the
+                // eminence's flanks), the node stands on the mesh, with the facet's normal
+                let (y, normal, g) = if miss.is_finite() && miss <= opt.fit_tolerance {
+                    res_max = res_max.max(miss);
+                    let g = (1.0 + yx * yx + yz * yz).sqrt();
+                    (ys, Vector3::new(-yx, 1.0, -yz) / g, g)
+                } else {
+                    on_mesh[c] += 1;
+                    (ymesh, nmesh, 1.0 / nmesh.y)
+                };
                 let thickness = y - opt.base_y;
                 if thickness.is_nan() || thickness <= 0.0 {
                     let where_ = if thickness.is_nan() {
@@ -204,7 +224,7 @@ impl BearingGrid {
                 }
                 lists[c].push(BearingNode {
                     position: Point3::new(x, y, z),
-                    normal: Vector3::new(-yx, 1.0, -yz) / g,
+                    normal,
                     area: h * h * g,
                     thickness,
                     condyle: if c == 0 {
@@ -229,6 +249,7 @@ impl BearingGrid {
             surfaces,
             fit: [f0, f1],
             node_residual_max: res_max,
+            nodes_on_mesh: on_mesh,
             z_split,
         })
     }
@@ -272,6 +293,7 @@ impl BearingGrid {
             surfaces: [surf.clone(), surf],
             fit: [FitResidual::default(); 2],
             node_residual_max: 0.0,
+            nodes_on_mesh: [0, 0],
             z_split: f64::INFINITY,
         }
     }

@@ -456,6 +456,131 @@ impl Mesh {
         }
     }
 
+    /// Unit vertex normals: the area-weighted mean of the adjacent facets' normals.
+    /// `None` for a vertex whose adjacent facets bend by more than `crease` [rad] from
+    /// that mean (a sharp edge or corner of the part) or that has no facet.
+    pub fn vertex_normals(&self, crease: f64) -> Vec<Option<Vector3<f64>>> {
+        let mut sum = vec![Vector3::zeros(); self.vertices.len()];
+        for (i, t) in self.triangles.iter().enumerate() {
+            let n = self.scaled_normal(i);
+            for &v in t {
+                sum[v as usize] += n;
+            }
+        }
+        let mut out: Vec<Option<Vector3<f64>>> = sum
+            .iter()
+            .map(|s| (s.norm() > 0.0).then(|| s.normalize()))
+            .collect();
+        let cos = crease.cos();
+        for (i, t) in self.triangles.iter().enumerate() {
+            let n = self.normal(i);
+            for &v in t {
+                if let Some(m) = out[v as usize] {
+                    if m.dot(&n) < cos {
+                        out[v as usize] = None;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Phong tessellation (Boubekeur & Alexa 2008): every facet split into `n²` facets
+    /// whose vertices lie on the facet's quadratic patch
+    ///
+    /// ```text
+    /// p*(u, v, w) = (1 − α)·P + α·(u·π_a(P) + v·π_b(P) + w·π_c(P)),
+    /// P = u·a + v·b + w·c,   π_i(P) = P − ((P − p_i)·n_i)·n_i
+    /// ```
+    ///
+    /// (`n_i` the vertex normals of [`Mesh::vertex_normals`]; a vertex without one, at a
+    /// crease sharper than `crease` [rad], projects nothing: `π_i(P) = P`). The patch
+    /// passes through the original vertices and, with α = ½, reproduces a circular arc
+    /// to fourth order in the facet's angle: for a facet spanning 2θ of a circle of
+    /// radius R the chord lies R·θ²/2 inside the arc, the patch's midpoint R·θ⁴·O(1).
+    /// Points on an edge depend only on that edge's two vertices, so the result is
+    /// watertight wherever the input is. `n ≤ 1` returns a copy.
+    pub fn refine_phong(&self, n: u32, alpha: f64, crease: f64) -> Mesh {
+        if n <= 1 {
+            return self.clone();
+        }
+        let n = n as usize;
+        let normals = self.vertex_normals(crease);
+        let project = |p: &Point3<f64>, v: u32| -> Point3<f64> {
+            match normals[v as usize] {
+                Some(nv) => p - nv * (p - self.vertices[v as usize]).dot(&nv),
+                None => *p,
+            }
+        };
+        let patch = |t: &[u32; 3], w: [f64; 3]| -> Point3<f64> {
+            let [a, b, c] = t.map(|v| self.vertices[v as usize].coords);
+            let lin = Point3::from(a * w[0] + b * w[1] + c * w[2]);
+            let proj = project(&lin, t[0]).coords * w[0]
+                + project(&lin, t[1]).coords * w[1]
+                + project(&lin, t[2]).coords * w[2];
+            Point3::from(lin.coords * (1.0 - alpha) + proj * alpha)
+        };
+        let mut vertices = self.vertices.clone();
+        // points inside an edge, shared by its facets: key (low, high vertex), k-th from low
+        let mut edge_points: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+        let mut triangles = Vec::with_capacity(self.triangles.len() * n * n);
+        for t in &self.triangles {
+            // local index of lattice point (i, j): i steps from a toward b, j toward c
+            let mut id = vec![u32::MAX; (n + 1) * (n + 1)];
+            let at = |i: usize, j: usize| i * (n + 1) + j;
+            id[at(0, 0)] = t[0];
+            id[at(n, 0)] = t[1];
+            id[at(0, n)] = t[2];
+            // the three edges a→b, b→c, c→a: the lattice point k steps from the start
+            let lattice = |edge: usize, k: usize| match edge {
+                0 => (k, 0),
+                1 => (n - k, k),
+                _ => (0, n - k),
+            };
+            let edges = [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])];
+            for (edge, (s, e)) in edges.into_iter().enumerate() {
+                let key = (s.min(e), s.max(e));
+                let list = edge_points.entry(key).or_insert_with(|| {
+                    // points from the low vertex to the high one, computed from the edge alone
+                    (1..n)
+                        .map(|k| {
+                            let f = k as f64 / n as f64;
+                            let edge = [key.0, key.1, key.1];
+                            let p = patch(&edge, [1.0 - f, f, 0.0]);
+                            vertices.push(p);
+                            (vertices.len() - 1) as u32
+                        })
+                        .collect()
+                });
+                for k in 1..n {
+                    // step k from s is step n − k from e
+                    let idx = if s == key.0 { k - 1 } else { n - k - 1 };
+                    let (i, j) = lattice(edge, k);
+                    id[at(i, j)] = list[idx];
+                }
+            }
+            for i in 1..n {
+                for j in 1..n - i {
+                    let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                    vertices.push(patch(t, [1.0 - u - v, u, v]));
+                    id[at(i, j)] = (vertices.len() - 1) as u32;
+                }
+            }
+            for i in 0..n {
+                for j in 0..n - i {
+                    triangles.push([id[at(i, j)], id[at(i + 1, j)], id[at(i, j + 1)]]);
+                    if i + j + 1 < n {
+                        triangles.push([id[at(i + 1, j)], id[at(i + 1, j + 1)], id[at(i, j + 1)]]);
+                    }
+                }
+            }
+        }
+        Mesh {
+            vertices,
+            triangles,
+        }
+    }
+
     /// A parry triangle mesh with oriented pseudo-normals (for signed distances) and
     /// merged duplicate vertices (measured, docs/performance.md: a soup gives wrong signs otherwise).
     pub fn to_parry(&self) -> Option<TriMesh> {
@@ -607,5 +732,107 @@ mod tests {
         assert!((m.vertices[4].z - 0.5).abs() < 1e-12);
         // boundary vertices fixed
         assert_eq!(m.vertices[0], Point3::new(0.0, 0.0, 0.0));
+    }
+
+    /// An octahedron subdivided `k` times and pushed onto the sphere of radius `r`.
+    fn coarse_sphere(r: f64, k: usize) -> Mesh {
+        let mut m = Mesh {
+            vertices: vec![
+                Point3::new(1.0, 0.0, 0.0),
+                Point3::new(-1.0, 0.0, 0.0),
+                Point3::new(0.0, 1.0, 0.0),
+                Point3::new(0.0, -1.0, 0.0),
+                Point3::new(0.0, 0.0, 1.0),
+                Point3::new(0.0, 0.0, -1.0),
+            ],
+            triangles: vec![
+                [0, 2, 4],
+                [2, 1, 4],
+                [1, 3, 4],
+                [3, 0, 4],
+                [2, 0, 5],
+                [1, 2, 5],
+                [3, 1, 5],
+                [0, 3, 5],
+            ],
+        };
+        for _ in 0..k {
+            // split at the edge midpoints, through the same refinement with no projection
+            m = m.refine_phong(2, 0.0, 0.0);
+        }
+        for v in &mut m.vertices {
+            *v = Point3::from(v.coords.normalize() * r);
+        }
+        m
+    }
+
+    #[test]
+    fn phong_refinement_follows_a_sphere_far_closer_than_its_facets() {
+        let r = 0.02;
+        let m = coarse_sphere(r, 4); // 2048 facets, ≈ 5.6° each
+        assert_eq!(m.boundary_edge_count(), 0);
+        // the facets' midpoints sag inside the sphere by about R·θ²/2
+        let sag = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let c = (m.vertices[t[0] as usize].coords
+                    + m.vertices[t[1] as usize].coords
+                    + m.vertices[t[2] as usize].coords)
+                    / 3.0;
+                r - c.norm()
+            })
+            .fold(0.0, f64::max);
+        let fine = m.refine_phong(4, 0.5, 30f64.to_radians());
+        assert_eq!(fine.triangles.len(), 16 * m.triangles.len());
+        // watertight: every edge still has two facets; the winding still faces out
+        assert_eq!(fine.boundary_edge_count(), 0);
+        assert!(fine.signed_volume() > 0.0);
+        // every new vertex lies on the sphere far closer than the facets do
+        let off = fine
+            .vertices
+            .iter()
+            .map(|v| (v.coords.norm() - r).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "facet sag {:.2} µm, refined vertices within {:.3} µm",
+            sag * 1e6,
+            off * 1e6
+        );
+        assert!(sag > 40e-6, "{sag}");
+        assert!(off < sag / 20.0, "{off} vs {sag}");
+        // the enclosed volume approaches 4/3·π·R³
+        let exact = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let e0 = (exact - m.signed_volume()) / exact;
+        let e1 = (exact - fine.signed_volume()).abs() / exact;
+        assert!(e1 < e0 / 10.0, "{e0} → {e1}");
+        // the original vertices are kept
+        assert_eq!(&fine.vertices[..m.vertices.len()], &m.vertices[..]);
+    }
+
+    #[test]
+    fn phong_refinement_keeps_a_sharp_crease_sharp() {
+        // a cube's faces meet at 90°: their vertices have no normal, the faces stay flat
+        let mut soup = Vec::new();
+        let c = |x: f64, y: f64, z: f64| Point3::new(x, y, z);
+        let quads = [
+            [c(0., 0., 0.), c(0., 1., 0.), c(1., 1., 0.), c(1., 0., 0.)],
+            [c(0., 0., 1.), c(1., 0., 1.), c(1., 1., 1.), c(0., 1., 1.)],
+            [c(0., 0., 0.), c(1., 0., 0.), c(1., 0., 1.), c(0., 0., 1.)],
+            [c(0., 1., 0.), c(0., 1., 1.), c(1., 1., 1.), c(1., 1., 0.)],
+            [c(0., 0., 0.), c(0., 0., 1.), c(0., 1., 1.), c(0., 1., 0.)],
+            [c(1., 0., 0.), c(1., 1., 0.), c(1., 1., 1.), c(1., 0., 1.)],
+        ];
+        for q in quads {
+            soup.push([q[0], q[1], q[2]]);
+            soup.push([q[0], q[2], q[3]]);
+        }
+        let (m, _) = Mesh::from_soup(&soup, 1e-9);
+        let fine = m.refine_phong(3, 0.5, 30f64.to_radians());
+        for v in &fine.vertices {
+            let on_face = (0..3).any(|k| v[k].abs() < 1e-12 || (v[k] - 1.0).abs() < 1e-12);
+            assert!(on_face, "{v:?} left the cube's faces");
+        }
+        assert!((fine.signed_volume() - 1.0).abs() < 1e-12);
     }
 }

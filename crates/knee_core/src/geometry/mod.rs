@@ -14,18 +14,41 @@
 //!   is right-handed with X anterior and Y superior, so a right knee has its medial
 //!   compartment at −Z and a left knee at +Z.
 //!
+//! # Implants
+//! `geometry.implant` picks the implant when no STL is given: `builtin` (the parametric
+//! implant of [`builtin`], sized by `geometry.femur` / `geometry.insert`) or `gc6_dm`,
+//! the articular surfaces of the 6th Knee Grand Challenge implant bundled with knee_sim
+//! (Apache-2.0 and the Stanford notice, `data/gc6_dm/NOTICE.md`). `gc6_dm` needs no frame
+//! or side guess: its files (anterior −x, +z medial of a right knee) are rotated 180°
+//! about y for a right knee and mirrored for a left one, so that its medial compartment
+//! is where the built-in ligament table's medial strands insert.
+//!
 //! # STL files
 //! `geometry.femur_stl` (femur frame) and `geometry.insert_stl` (global frame) replace the
 //! built-in parts. Units: `geometry.stl_units` (`m` or `mm`). Frames: `geometry.stl_frame`
 //! maps the file's axes to knee_sim's:
 //! - `as_is`: the file already uses X anterior, Y superior;
 //! - `rotate_y_180`: (x, y, z) → (−x, y, −z), for files whose anterior is −x (the 6th
-//!   Grand Challenge / OpenSim-JAM implant files). A proper rotation: the physics is that
-//!   of the file's knee, but Z flips, so the GC6 right knee's medial condyle (+z in the
-//!   file) ends at −Z: set `body.side` to `left` to get the labels right under the
-//!   crate's "right = medial at +Z" convention;
+//!   Grand Challenge / OpenSim-JAM implant files). A proper rotation: the GC6 right
+//!   knee's medial condyle (+z in the file) ends at −Z, which is medial for
+//!   `body.side: right` (the default), as the built-in ligament table expects;
 //! - `mirror_x`: (x, y, z) → (−x, y, z) with the winding reversed; keeps +Z on the file's
-//!   +z side but models the mirror-image knee.
+//!   +z side but models the mirror-image knee (a right-knee file with anterior −x used
+//!   as a left knee).
+//!
+//! Meshes read from STL (and `gc6_dm`) are refined by Phong tessellation
+//! (`geometry.stl_refine`, [`Mesh::refine_phong`]): the contact then sees a smooth
+//! surface through the file's vertices, not its facet creases (a 0.85 mm facet on a
+//! 20 mm condyle sags 4.5 µm, the order of the penetrations).
+//!
+//! # Checks
+//! Before a run ([`crate::contact::ContactModel::warnings`], printed by `simulate`,
+//! `study` and the node, and by `knee_sim geometry --check`): the femur must reach the
+//! insert when lowered with the knee extended (else [`Error::Geometry`]); it should rest
+//! within about 10 mm (AP) and 8 mm (ML) of the insert frame's origin, with both
+//! condyles touching their dishes when pressed 0.2 mm in; a femoral component whose
+//! trochlear flange lies posterior is flagged as reversed; with the built-in ligament
+//! table the femur origin should rest about 41 mm above the insert frame.
 //!
 //! Import repairs (each reported as a warning or note, never a panic): duplicate vertices
 //! merged, zero-area facets removed, winding made consistent and outward, facets that
@@ -89,10 +112,36 @@ pub enum StlFrame {
     MirrorX,
 }
 
+/// Which implant the run uses when no STL file is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ImplantKind {
+    /// The built-in parametric implant (`geometry.femur`, `geometry.insert`).
+    #[default]
+    Builtin,
+    /// The 6th Knee Grand Challenge "DM" implant's articular surfaces, bundled with
+    /// knee_sim (Apache-2.0 and the Stanford notice: `data/gc6_dm/NOTICE.md`), loaded in
+    /// its own frame and side; its ligament insertions are the built-in strand table's.
+    #[serde(rename = "gc6_dm")]
+    Gc6Dm,
+}
+
+/// Largest miss of the bearing surface's B-spline fit at a node before the node is
+/// placed on the insert mesh instead [m] (see [`bearing`]).
+pub const BEARING_FIT_TOLERANCE: f64 = 5e-6;
+
+/// The bundled GC6 "DM" femoral component (binary STL, metres, the file's own frame).
+pub const GC6_FEMUR_STL: &[u8] = include_bytes!("../data/gc6_dm/Femoral_Component_contact.stl");
+/// The bundled GC6 "DM" tibial insert (binary STL, metres, the file's own frame).
+pub const GC6_INSERT_STL: &[u8] = include_bytes!("../data/gc6_dm/Tibial_Insert_contact.stl");
+
 /// Geometry parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GeometryParams {
+    /// The implant when no STL is given: `builtin` (parametric) or `gc6_dm` (the bundled
+    /// 6th Grand Challenge implant, frame and side handled). Default `builtin`.
+    pub implant: ImplantKind,
     /// Femoral component STL (femur frame); empty = the built-in implant. Default "".
     pub femur_stl: String,
     /// Tibial insert STL (global frame, base on Y = 0); empty = the built-in implant.
@@ -104,6 +153,11 @@ pub struct GeometryParams {
     pub stl_frame: StlFrame,
     /// Laplacian smoothing passes over both surfaces (paper §5.3); 0 = off. Default 0.
     pub smoothing_iterations: u32,
+    /// Phong refinement of meshes read from STL (and of `gc6_dm`): each facet is split
+    /// into n² facets on its quadratic Phong patch (α = ½, through the original vertices;
+    /// [`Mesh::refine_phong`]), so that the contact sees a smooth surface instead of the
+    /// file's facet creases. 1 = off. Default 4.
+    pub stl_refine: u32,
     /// Laplacian smoothing factor λ [-]. Default 0.5.
     pub smoothing_lambda: f64,
     /// Taubin's second factor μ [-] (negative; 0 = plain Laplacian). Default 0.
@@ -127,11 +181,13 @@ pub struct GeometryParams {
 impl Default for GeometryParams {
     fn default() -> Self {
         GeometryParams {
+            implant: ImplantKind::Builtin,
             femur_stl: String::new(),
             insert_stl: String::new(),
             stl_units: StlUnits::Metres,
             stl_frame: StlFrame::AsIs,
             smoothing_iterations: 0,
+            stl_refine: 4,
             smoothing_lambda: 0.5,
             smoothing_mu: 0.0,
             flexion_min: -0.35,
@@ -155,6 +211,30 @@ impl Section for GeometryParams {
                     self.smoothing_iterations
                 ),
             ));
+        }
+        if !(1..=8).contains(&self.stl_refine) {
+            return Err(Error::param(
+                k("stl_refine"),
+                format!("{} is out of range; allowed: 1 (off) to 8", self.stl_refine),
+            ));
+        }
+        if self.implant == ImplantKind::Gc6Dm {
+            for (name, v) in [
+                ("femur_stl", &self.femur_stl),
+                ("insert_stl", &self.insert_stl),
+            ] {
+                if !v.is_empty() {
+                    return Err(Error::param(
+                        k(name),
+                        format!(
+                            "is set ({v}) with {} = gc6_dm; an STL file replaces the built-in implant only: set {} to builtin, or leave {} empty",
+                            k("implant"),
+                            k("implant"),
+                            k(name)
+                        ),
+                    ));
+                }
+            }
         }
         check::in_range(&k("smoothing_lambda"), self.smoothing_lambda, 0.0, 1.0)?;
         check::in_range(&k("smoothing_mu"), self.smoothing_mu, -1.0, 0.0)?;
@@ -253,27 +333,36 @@ impl Implant {
     pub fn new(g: &GeometryParams, side: KneeSide) -> Result<Implant> {
         // Right-handed frame, X anterior, Y superior: +Z is lateral for a right knee.
         let medial_positive_z = side.medial_positive_z();
-        let (fm, fsrc) = if g.femur_stl.is_empty() {
-            (builtin_femur(g), "built-in".to_string())
-        } else {
-            (
-                load_stl_mesh(Path::new(&g.femur_stl), g, Part::Femur)?,
-                g.femur_stl.clone(),
-            )
+        let gc6 = g.implant == ImplantKind::Gc6Dm;
+        // the GC6 files: anterior −x, +z medial of a right knee; a left knee is its mirror
+        let gc6_frame = match side {
+            KneeSide::Right => StlFrame::RotateY180,
+            KneeSide::Left => StlFrame::MirrorX,
         };
-        let (im, isrc) = if g.insert_stl.is_empty() {
-            (builtin_insert(g), "built-in".to_string())
-        } else {
-            (
-                load_stl_mesh(Path::new(&g.insert_stl), g, Part::Insert)?,
-                g.insert_stl.clone(),
-            )
+        let part_mesh = |file: &str, bundled: &'static [u8], part: Part| -> Result<(Raw, String)> {
+            if gc6 {
+                let name = format!("gc6_dm {} (bundled)", part.name());
+                let soup = stl::parse(bundled, &name)?;
+                let raw = mesh_from_soup(soup, &name, StlUnits::Metres, gc6_frame, part)?;
+                Ok((raw, name))
+            } else if file.is_empty() {
+                let raw = match part {
+                    Part::Femur => builtin_femur(g),
+                    Part::Insert => builtin_insert(g),
+                };
+                Ok((raw, "built-in".to_string()))
+            } else {
+                Ok((load_stl_mesh(Path::new(file), g, part)?, file.to_string()))
+            }
         };
-        let (femur, mut fr) = process(fm.0, fm.1, Part::Femur, g, &fsrc)?;
-        let (insert, mut ir) = process(im.0, im.1, Part::Insert, g, &isrc)?;
+        let (fm, fsrc) = part_mesh(&g.femur_stl, GC6_FEMUR_STL, Part::Femur)?;
+        let (im, isrc) = part_mesh(&g.insert_stl, GC6_INSERT_STL, Part::Insert)?;
+        let refine = |src: &str| if src == "built-in" { 1 } else { g.stl_refine };
+        let (femur, mut fr) = process(fm.0, fm.1, Part::Femur, g, &fsrc, refine(&fsrc))?;
+        let (insert, mut ir) = process(im.0, im.1, Part::Insert, g, &isrc, refine(&isrc))?;
         fr.source = fsrc;
         ir.source = isrc;
-        let builtin = (g.femur_stl.is_empty() && g.insert_stl.is_empty())
+        let builtin = (!gc6 && g.femur_stl.is_empty() && g.insert_stl.is_empty())
             .then(|| (g.femur.clone(), g.insert.clone()));
         Ok(Implant {
             femur,
@@ -323,6 +412,7 @@ impl Implant {
                 medial_positive_z: self.medial_positive_z,
                 base_y: 0.0,
                 min_normal_y: 0.1,
+                fit_tolerance: BEARING_FIT_TOLERANCE,
             },
         )
     }
@@ -360,10 +450,23 @@ fn load_stl_mesh(path: &Path, g: &GeometryParams, part: Part) -> Result<Raw> {
         },
         other => other,
     })?;
-    let scale = g.stl_units.scale();
+    mesh_from_soup(soup, &name, g.stl_units, g.stl_frame, part)
+}
+
+/// An STL's facets in knee_sim's frame and metres, merged into a mesh; refuses sizes
+/// that wrong units would give.
+fn mesh_from_soup(
+    soup: stl::StlSoup,
+    name: &str,
+    units: StlUnits,
+    frame: StlFrame,
+    part: Part,
+) -> Result<Raw> {
+    let name = name.to_string();
+    let scale = units.scale();
     let map = |p: &Point3<f64>| -> Point3<f64> {
         let q = p * scale;
-        match g.stl_frame {
+        match frame {
             StlFrame::AsIs => q,
             StlFrame::RotateY180 => Point3::new(-q.x, q.y, -q.z),
             StlFrame::MirrorX => Point3::new(-q.x, q.y, q.z),
@@ -374,7 +477,7 @@ fn load_stl_mesh(path: &Path, g: &GeometryParams, part: Part) -> Result<Raw> {
         .iter()
         .map(|t| [map(&t[0]), map(&t[1]), map(&t[2])])
         .collect();
-    if g.stl_frame == StlFrame::MirrorX {
+    if frame == StlFrame::MirrorX {
         for t in &mut facets {
             t.swap(1, 2);
         }
@@ -389,14 +492,14 @@ fn load_stl_mesh(path: &Path, g: &GeometryParams, part: Part) -> Result<Raw> {
         }
     }
     let size = (hi - lo).norm();
-    let units = match g.stl_units {
+    let unit_name = match units {
         StlUnits::Metres => "m",
         StlUnits::Millimetres => "mm",
     };
     if !(0.01..=0.5).contains(&size) {
-        let hint = if size > 0.5 && g.stl_units == StlUnits::Metres {
+        let hint = if size > 0.5 && units == StlUnits::Metres {
             "; if the file is in millimetres, set geometry.stl_units:=mm"
-        } else if size < 0.01 && g.stl_units == StlUnits::Millimetres {
+        } else if size < 0.01 && units == StlUnits::Millimetres {
             "; if the file is in metres, set geometry.stl_units:=m"
         } else {
             ""
@@ -404,7 +507,7 @@ fn load_stl_mesh(path: &Path, g: &GeometryParams, part: Part) -> Result<Raw> {
         return Err(Error::Geometry {
             path: name,
             message: format!(
-                "the {} measures {:.4} m across with geometry.stl_units = {units}, outside the plausible 0.01–0.5 m{hint}",
+                "the {} measures {:.4} m across with geometry.stl_units = {unit_name}, outside the plausible 0.01–0.5 m{hint}",
                 part.name(),
                 size
             ),
@@ -422,6 +525,7 @@ fn process(
     part: Part,
     g: &GeometryParams,
     source: &str,
+    refine: u32,
 ) -> Result<(Mesh, PartReport)> {
     let err = |m: String| Error::Geometry {
         path: source.to_string(),
@@ -496,9 +600,40 @@ fn process(
             }
         )));
     }
+    if part == Part::Femur {
+        if let Some(w) = reversed_femur(&mesh) {
+            rep.warnings.push(format!("{source}: {w}"));
+        }
+    }
     mesh.smooth(g.smoothing_iterations, g.smoothing_lambda, g.smoothing_mu);
+    if refine > 1 {
+        // creases sharper than 30° (a part's edges) stay sharp
+        mesh = mesh.refine_phong(refine, 0.5, 30f64.to_radians());
+    }
     rep.facets_out = mesh.triangles.len();
     Ok((mesh, rep))
+}
+
+/// Whether a femoral surface looks reversed anterior–posterior: a surface that crosses
+/// its medial–lateral middle (within 3 mm) well above the lowest points (by 15 mm or more) is a
+/// trochlear flange, which is anterior; the condyles are apart posteriorly (the
+/// intercondylar notch). Surfaces without a flange (the built-in one) give no verdict.
+fn reversed_femur(mesh: &Mesh) -> Option<String> {
+    let b = mesh.bounds()?;
+    let (low, mid) = (b.min.y, 0.5 * (b.min.z + b.max.z));
+    let (mut n, mut sum_x) = (0usize, 0.0);
+    for v in &mesh.vertices {
+        if (v.z - mid).abs() < 0.003 && v.y > low + 0.015 {
+            n += 1;
+            sum_x += v.x;
+        }
+    }
+    (n >= 20 && sum_x / (n as f64) < 0.0).then(|| {
+        format!(
+            "the femoral component looks reversed anterior–posterior: its trochlear flange (where the surface crosses the midline 15 mm or more above the lowest points) lies posterior, at mean X = {:.1} mm; knee_sim expects X anterior (check geometry.stl_frame: files with anterior = −x need rotate_y_180)",
+            sum_x / n as f64 * 1e3
+        )
+    })
 }
 
 /// Remove facets that cannot touch the partner (paper §5.3). Femur: a facet stays if it

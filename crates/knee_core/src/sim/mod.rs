@@ -432,6 +432,19 @@ fn femur_state(pose: &FemurKinematics) -> FemurState {
     }
 }
 
+/// A warning when the built-in ligament table cannot suit the implant: its insertions
+/// (GC6 "DM", docs/conventions.md) assume the femur origin about 41 mm above the insert
+/// frame's origin at rest in extension; `rest_y` [m] is this implant's.
+pub fn ligament_placement_warning(params: &SimParams, rest_y: f64) -> Option<String> {
+    let lig = &params.ligaments;
+    (lig.enabled && lig.strands_file.is_empty() && (rest_y - 0.041).abs() > 0.008).then(|| {
+        format!(
+            "the femur origin rests {:.1} mm above the insert frame's origin; the built-in ligament insertions (GC6 \"DM\") assume about 41 mm, so the ligaments will be far from their slack lengths: place the femoral component's origin as the GC6 files do, or give ligaments.strands_file for this implant",
+            rest_y * 1e3
+        )
+    })
+}
+
 /// Sliding-to-rolling ratio and entrainment speed [m/s] of a condyle (see [`EfContact`]).
 fn rolling(pose: &FemurKinematics, c: &CondyleSummary) -> (f64, f64) {
     let cop = c.centre_of_pressure.coords;
@@ -566,6 +579,9 @@ pub struct Simulation {
     pub wear_nodes: Vec<WearNode>,
     /// Size of the last accepted step [s].
     pub last_step: f64,
+    /// What the model's construction found doubtful (implant import repairs, placement),
+    /// one line each; runs print them as warnings.
+    pub warnings: Vec<String>,
     /// Thinnest insert under any node [m] (the divergence bound on penetration).
     min_thickness: f64,
     /// The insert's footprint: X and Z bounds of the tibial grid [m] (min, max).
@@ -598,6 +614,7 @@ impl Simulation {
                 .fold(f64::INFINITY, f64::min),
             footprint: footprint(&wear_nodes),
             wear_nodes,
+            warnings: Vec::new(),
             last_step: 0.0,
             integrator,
             consecutive_min_hits: 0,
@@ -614,7 +631,10 @@ impl Simulation {
         }
         let contact = EfContact::from_params(params)?;
         let rest = contact.model.rest_state();
+        let mut warnings = contact.model.warnings().to_vec();
+        warnings.extend(ligament_placement_warning(params, rest.position.y));
         let mut sim = Simulation::new(model, Some(Box::new(contact)));
+        sim.warnings = warnings;
         sim.state.set(
             rest.position,
             Vector3::zeros(),

@@ -506,6 +506,9 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     if let Some(n) = &net_note {
         log.warn(n);
     }
+    for w in physics.warnings() {
+        log.warn(&w);
+    }
     log.info(&format!(
         "node {} on ROS_DOMAIN_ID {}: {} parameters declared; inputs {} and {}{}; clock: {}",
         names.fully_qualified_node(),
