@@ -1,10 +1,9 @@
 //! Contact evaluation benchmark (a bench binary that prints figures; not a timed test).
 //!
 //! `cargo bench --bench contact` (add `-- --quick` for fewer samples, `-- --gc6` for the
-//! 6th Grand Challenge implant too: its "DM" contact meshes `Femoral_Component_contact.stl`
-//! and `Tibial_Insert_contact.stl`, from OpenSim-JAM's jam-resources (Apache-2.0, not
-//! bundled), read from the folder `KNEE_SIM_GC6_DIR` names, else from
-//! `reference/gc6_dm` in a `shared` folder beside the checkout). For h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
+//! 6th Grand Challenge implant too: the bundled `geometry.implant: gc6_dm`, its "DM"
+//! contact meshes from OpenSim-JAM's jam-resources, Phong-refined as every STL is). For
+//! h = 0.6 / 0.4 / 0.2 mm on the built-in implant:
 //! one contact evaluation (detect → pressures → friction → resultants) per state of a
 //! gait-like sequence sampled every 1e-4 s (an RKF45 step), single thread, timed one by
 //! one, three times from the same start keeping each evaluation's fastest time (the
@@ -18,7 +17,7 @@ use std::time::Instant;
 use knee_core::contact::{
     sequence, CondyleSummary, ContactModel, Detection, FemurState, NoFriction, NodeContact, Simd,
 };
-use knee_core::geometry::StlFrame;
+use knee_core::geometry::ImplantKind;
 use knee_core::SimParams as Params;
 use nalgebra::Vector3;
 
@@ -269,42 +268,19 @@ fn main() {
         }
     }
     if with_gc6 {
-        let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let dir = std::env::var_os("KNEE_SIM_GC6_DIR")
-            .map(std::path::PathBuf::from)
-            .into_iter()
-            .chain(
-                [root.join("../shared"), root.join("../../shared")]
-                    .into_iter()
-                    .map(|b| b.join("reference/gc6_dm")),
-            )
-            .find(|d| d.join("Femoral_Component_contact.stl").exists());
-        match dir {
-            None => eprintln!(
-                "note: the GC6 meshes were not found (set KNEE_SIM_GC6_DIR), no GC6 figures"
-            ),
-            Some(d) => {
-                for h in [0.0006, 0.0004, 0.0002] {
-                    let mut p = Params::default();
-                    p.geometry.femur_stl = d
-                        .join("Femoral_Component_contact.stl")
-                        .display()
-                        .to_string();
-                    p.geometry.insert_stl =
-                        d.join("Tibial_Insert_contact.stl").display().to_string();
-                    p.geometry.stl_frame = StlFrame::RotateY180;
-                    p.contact.mesh_size = h;
-                    let m = model(&p);
-                    let seq = sequence::gait_like(&m, n, 1.1);
-                    rows.push(run(
-                        &format!("GC6 h={:.1}mm AVX2/auto", h * 1e3),
-                        &m,
-                        &seq,
-                        false,
-                        n / 20,
-                    ));
-                }
-            }
+        for h in [0.0006, 0.0004, 0.0002] {
+            let mut p = Params::default();
+            p.geometry.implant = ImplantKind::Gc6Dm;
+            p.contact.mesh_size = h;
+            let m = model(&p);
+            let seq = sequence::gait_like(&m, n, 1.1);
+            rows.push(run(
+                &format!("GC6 h={:.1}mm AVX2/auto", h * 1e3),
+                &m,
+                &seq,
+                false,
+                n / 20,
+            ));
         }
     }
     println!();

@@ -1,9 +1,10 @@
 //! Real-time factor of the complete model (a bench binary that prints figures; not a
-//! timed test): built-in implant and gait, friction B2, ligaments, wear accumulators, at
+//! timed test): built-in gait on the built-in implant (and `--gc6`: the bundled GC6 one), friction B2, ligaments, wear accumulators, at
 //! contact mesh sizes h = 0.6 / 0.4 / 0.2 mm, single thread, no recording.
 //!
 //!     cargo bench --bench realtime                # 3 repetitions of one gait cycle per h
 //!     cargo bench --bench realtime -- --reps 5 --h 0.4
+//!     cargo bench --bench realtime -- --gc6       # the bundled GC6 implant as well
 //!
 //! For each h the model is built once, the femur settled on the insert and one cycle run
 //! as warm-up (so the contact lists and caches are in their steady regime); then one
@@ -17,12 +18,14 @@
 use std::time::Instant;
 
 use knee_core::gait::Gait;
+use knee_core::geometry::ImplantKind;
 use knee_core::sim::Simulation;
 use knee_core::SimParams as Params;
 
 fn main() {
     let mut reps = 3usize;
     let mut sizes = vec![0.6, 0.4, 0.2];
+    let mut implants = vec![ImplantKind::Builtin];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -33,22 +36,27 @@ fn main() {
                     .map(|v| v.split(',').filter_map(|s| s.parse().ok()).collect())
                     .unwrap_or(sizes)
             }
+            "--gc6" => implants.push(ImplantKind::Gc6Dm),
             _ => {} // cargo bench passes --bench
         }
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "realtime: complete model, built-in implant and gait, friction B2, ligaments on; \
+        "realtime: complete model, built-in gait, friction B2, ligaments on; \
          {reps} repetitions of one 1.1 s cycle after a warm-up cycle; load average {}",
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()
             .join(" ")
     );
-    println!("| h | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
-    println!("|---|---|---|---|---|");
-    for h in sizes {
+    println!("| implant | h | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
+    println!("|---|---|---|---|---|---|");
+    for (implant, h) in implants
+        .iter()
+        .flat_map(|i| sizes.iter().map(move |h| (*i, *h)))
+    {
         let mut p = Params::default();
+        p.geometry.implant = implant;
         p.contact.mesh_size = h * 1e-3;
         assert_eq!(
             p.friction.model.as_str(),
@@ -73,7 +81,11 @@ fn main() {
         runs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (rtf, wall, evals) = runs[runs.len() / 2];
         println!(
-            "| {h} mm | {rtf:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | {} |",
+            "| {} | {h} mm | {rtf:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | {} |",
+            match implant {
+                ImplantKind::Builtin => "built-in",
+                ImplantKind::Gc6Dm => "gc6_dm",
+            },
             runs[0].0,
             runs[runs.len() - 1].0,
             evals as f64 / cycle,
