@@ -33,6 +33,33 @@ fn cyclone_peer_checks_every_output() {
     assert_eq!(summary.divergences, 0);
 }
 
+/// Inputs from best-effort writers (rclpy's `qos_profile_sensor_data`) drive the node as
+/// reliable ones do: the same scenario and checks as above.
+#[test]
+fn cyclone_best_effort_publishers_drive_the_node() {
+    if !netns::test_guard("cyclone_best_effort_publishers_drive_the_node") {
+        return;
+    }
+    let Some(py) = python_with("cyclonedds") else {
+        return;
+    };
+    let node = RunningNode::start(config(71, &[]), MockPhysics::new());
+    let (ok, out) = run_python(
+        &py,
+        "node_peer.py",
+        &["main", "71", "best_effort"],
+        Duration::from_secs(40),
+    );
+    let summary = node.finish();
+    println!("{out}");
+    assert!(
+        ok,
+        "Cyclone peer (best-effort inputs) reported failures:\n{out}"
+    );
+    assert!(summary.inputs.flexion_accepted >= 300, "{summary:?}");
+    assert!(summary.inputs.load_accepted >= 300, "{summary:?}");
+}
+
 #[test]
 fn cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled() {
     if !netns::test_guard("cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled") {
@@ -60,6 +87,7 @@ fn cyclone_peer_sees_bad_inputs_divergence_and_timeout_handled() {
     assert_eq!(summary.inputs.dropped(FlexionOutOfRange), 2);
     assert_eq!(summary.inputs.dropped(AbsurdForce), 1);
     assert_eq!(summary.inputs.dropped(AbsurdMoment), 1);
+    assert_eq!(summary.inputs.dropped(WrongFrame), 1);
     assert!(summary.divergences >= 1);
     // One reset per divergence, plus the one that starts the physics at the first input.
     assert_eq!(

@@ -26,7 +26,9 @@ def main(path, expected_path):
             if ext.serialization_format != "cdr":
                 problems.append(f"{c.topic}: serialization {ext.serialization_format!r}")
             qos = ext.offered_qos_profiles
-            if len(qos) != 1 or qos[0].depth != 10 or qos[0].reliability.name != "RELIABLE" \
+            # tf2_ros's broadcaster keeps 100 on /tf; every other topic the ROS default 10
+            depth = 100 if c.topic.endswith("/tf") else 10
+            if len(qos) != 1 or qos[0].depth != depth or qos[0].reliability.name != "RELIABLE" \
                     or qos[0].durability.name != "VOLATILE" or qos[0].history.name != "KEEP_LAST":
                 problems.append(f"{c.topic}: offered_qos_profiles {qos!r}")
         n = 0

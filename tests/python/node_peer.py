@@ -43,6 +43,12 @@ LATCHED = Qos(
     Policy.Durability.TransientLocal,
     Policy.History.KeepLast(1),
 )
+# rclpy's qos_profile_sensor_data: best-effort, volatile, keep-last 5
+SENSOR_DATA = Qos(
+    Policy.Reliability.BestEffort,
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(5),
+)
 ROSOUT = Qos(
     Policy.Reliability.Reliable(duration(milliseconds=100)),
     Policy.Durability.TransientLocal,
@@ -67,13 +73,14 @@ def flexion(t):
 
 
 class Peer:
-    def __init__(self, domain):
+    def __init__(self, domain, input_qos=None):
         self.domain = domain
         self.dp = DomainParticipant(domain)
         self.readers = {}
         self.got = {}
-        self.w_flex = DataWriter(self.dp, Topic(self.dp, "rt/knee/flexion_angle", Float64), qos=RELIABLE)
-        self.w_load = DataWriter(self.dp, Topic(self.dp, "rt/knee/femur_load", WrenchStamped), qos=RELIABLE)
+        q = input_qos or RELIABLE
+        self.w_flex = DataWriter(self.dp, Topic(self.dp, "rt/knee/flexion_angle", Float64), qos=q)
+        self.w_load = DataWriter(self.dp, Topic(self.dp, "rt/knee/femur_load", WrenchStamped), qos=q)
 
     def reader(self, key, topic, ty, qos=RELIABLE):
         self.readers[key] = DataReader(self.dp, Topic(self.dp, topic, ty), qos=qos)
@@ -303,6 +310,12 @@ def faults_scenario(peer):
             header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia"),
             wrench=Wrench(force=Vector3(x=fx, y=fy, z=0.0), torque=Vector3(x=m, y=0.0, z=0.0))))
         peer.run(0.02, t0, normal)
+    # A valid load in another frame: dropped, not used as if it were in `tibia`.
+    ns = time.time_ns()
+    peer.w_load.write(WrenchStamped(
+        header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="world"),
+        wrench=Wrench(force=Vector3(x=0.0, y=-500.0, z=0.0), torque=Vector3(x=0.0, y=0.0, z=0.0))))
+    peer.run(0.02, t0, normal)
     # A load whose payload ends after its header (a truncated CDR payload), from a
     # second participant: one participant cannot have the topic with two types.
     dp2 = DomainParticipant(peer.domain)
@@ -371,7 +384,8 @@ def faults_scenario(peer):
 
 if __name__ == "__main__":
     scenario, domain = sys.argv[1], int(sys.argv[2])
-    peer = Peer(domain)
+    # "best_effort": the inputs come from best-effort writers (qos_profile_sensor_data)
+    peer = Peer(domain, SENSOR_DATA if sys.argv[3:4] == ["best_effort"] else None)
     rep = {"main": main_scenario, "faults": faults_scenario}[scenario](peer)
     print(json.dumps(rep, default=str))
     for f in failures:

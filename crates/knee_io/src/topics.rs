@@ -76,6 +76,8 @@ pub const QOS_LATCHED: Qos = Qos::ros_default().transient_local().keep_last(1);
 /// QoS of `/clock` as the node offers it: reliable keep-last 1 (matches reliable and
 /// best-effort readers; the node subscribes best-effort, as rclcpp's `ClockQoS`).
 pub const QOS_CLOCK: Qos = Qos::ros_default().keep_last(1);
+/// QoS of `/tf`: tf2_ros's broadcaster profile, reliable volatile keep-last 100.
+pub const QOS_TF: Qos = Qos::ros_default().keep_last(100);
 
 macro_rules! topics {
     ($(
@@ -111,7 +113,7 @@ topics! {
     /// Output: femur pose, `geometry_msgs/msg/PoseStamped` (frame `tibia`).
     FEMUR_POSE: PoseStamped = "/knee/femur_pose", QOS, Output, offline: true, outputs::pose;
     /// Output: `tf2_msgs/msg/TFMessage`, tibia → femur.
-    TF: TFMessage = "/tf", QOS, Output, offline: true, outputs::tf;
+    TF: TFMessage = "/tf", QOS_TF, Output, offline: true, outputs::tf;
     /// Output: femur twist, `geometry_msgs/msg/TwistStamped` (frame `tibia`).
     FEMUR_TWIST: TwistStamped = "/knee/femur_twist", QOS, Output, offline: true, outputs::twist;
     /// Input: flexion angle [rad], `std_msgs/msg/Float64`.

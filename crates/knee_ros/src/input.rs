@@ -86,6 +86,9 @@ pub enum Rejection {
     /// The message's bytes do not decode as its type (a truncated or foreign CDR
     /// payload).
     Undecodable,
+    /// A load whose `header.frame_id` is neither `tibia` nor empty: knee_sim does not
+    /// transform loads between frames.
+    WrongFrame,
 }
 
 impl Rejection {
@@ -99,6 +102,7 @@ impl Rejection {
             Rejection::Stale => "stamp older than the newest sample",
             Rejection::OffClock => "stamp more than 60 s away from the node's clock",
             Rejection::Undecodable => "payload that does not decode (truncated or another type)",
+            Rejection::WrongFrame => "load in a frame other than `tibia`",
         }
     }
 
@@ -112,11 +116,12 @@ impl Rejection {
             Rejection::Stale => "dropped_stale",
             Rejection::OffClock => "dropped_off_clock",
             Rejection::Undecodable => "dropped_undecodable",
+            Rejection::WrongFrame => "dropped_wrong_frame",
         }
     }
 
     /// Every rejection kind.
-    pub const ALL: [Rejection; 7] = [
+    pub const ALL: [Rejection; 8] = [
         Rejection::NotFinite,
         Rejection::AbsurdForce,
         Rejection::AbsurdMoment,
@@ -124,6 +129,7 @@ impl Rejection {
         Rejection::Stale,
         Rejection::OffClock,
         Rejection::Undecodable,
+        Rejection::WrongFrame,
     ];
 }
 

@@ -167,6 +167,17 @@ impl InputSide {
         if !self.on_the_clock(Which::Load, t, stamp_ns) {
             return;
         }
+        let frame = msg.header.frame_id.trim_start_matches('/');
+        if !(frame.is_empty() || frame == knee_io::outputs::TIBIA) {
+            self.inputs.lock().reject(Rejection::WrongFrame);
+            self.outcome(Err(Rejection::WrongFrame), &self.load_topic, || {
+                format!(
+                    "frame_id `{}`; loads are the force and moment on the femur in the tibia frame about the femur origin, and the node does not transform them: publish them with frame_id `tibia` (or empty)",
+                    msg.header.frame_id
+                )
+            });
+            return;
+        }
         let f = msg.wrench.force;
         let m = msg.wrench.torque;
         let r = self.inputs.lock().push_load(

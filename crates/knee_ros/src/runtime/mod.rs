@@ -88,6 +88,10 @@ impl From<knee_core::Error> for NodeError {
     }
 }
 
+/// QoS of the input subscriptions: best-effort, volatile, keep-last 100 (see
+/// `subscriptions`).
+pub const INPUT_QOS: knee_io::qos::Qos = topics::QOS.best_effort().keep_last(100);
+
 /// Everything the node needs besides its physics.
 pub struct NodeConfig {
     /// The parameters (every one is declared as a ROS parameter).
@@ -644,15 +648,18 @@ fn subscriptions(
         });
     }
     Ok(Subscriptions {
+        // best-effort readers: they match reliable publishers and best-effort ones
+        // (`qos_profile_sensor_data`, the usual choice for 100 Hz streams) alike; a
+        // reliable reader matches no best-effort writer
         flexion: Some(subscription::<Float64>(
             node,
             &names.topic(topics::FLEXION_ANGLE.node_name()),
-            ros_types::profile(topics::FLEXION_ANGLE.qos),
+            ros_types::profile(INPUT_QOS),
         )?),
         load: Some(subscription::<WrenchStamped>(
             node,
             &names.topic(topics::FEMUR_LOAD.node_name()),
-            ros_types::profile(topics::FEMUR_LOAD.qos),
+            ros_types::profile(INPUT_QOS),
         )?),
         clock,
     })
