@@ -55,6 +55,14 @@ fn broken_femur(
     p
 }
 
+/// One of `warnings` contains `needle`.
+fn assert_warns(warnings: &[String], needle: &str) {
+    assert!(
+        warnings.iter().any(|w| w.contains(needle)),
+        "no warning with `{needle}` in {warnings:?}"
+    );
+}
+
 fn model(p: &Params) -> knee_core::Result<ContactModel> {
     ContactModel::new(&p.contact, &p.geometry, p.body.side)
 }
@@ -173,11 +181,7 @@ fn a_reversed_femur_is_flagged() {
     let mut p = broken_femur(&dir, "reversed", |_| true, |v| v);
     p.geometry.stl_frame = StlFrame::AsIs;
     let m = model(&p).unwrap();
-    assert!(
-        m.warnings().iter().any(|w| w.contains("looks reversed")),
-        "{:?}",
-        m.warnings()
-    );
+    assert_warns(m.warnings(), "looks reversed");
     // and the right frame gives no such warning
     p.geometry.stl_frame = StlFrame::RotateY180;
     assert!(model(&p).unwrap().warnings().is_empty());
@@ -194,13 +198,7 @@ fn a_femur_placed_off_the_insert_origin_is_flagged() {
         |v| Point3::new(v.x, v.y, v.z + 0.03),
     );
     let m = model(&p).unwrap();
-    assert!(
-        m.warnings()
-            .iter()
-            .any(|w| w.contains("far from the insert frame's origin")),
-        "{:?}",
-        m.warnings()
-    );
+    assert_warns(m.warnings(), "far from the insert frame's origin");
 }
 
 #[test]
@@ -209,13 +207,7 @@ fn a_femur_with_a_condyle_missing_is_flagged() {
     // drop every facet of the file's medial side (+z): one condyle left
     let p = broken_femur(&dir, "half", |t| t.iter().all(|v| v.z < 0.0), |v| v);
     let m = model(&p).unwrap();
-    assert!(
-        m.warnings()
-            .iter()
-            .any(|w| w.contains("condyle does not reach its dish")),
-        "{:?}",
-        m.warnings()
-    );
+    assert_warns(m.warnings(), "condyle does not reach its dish");
 }
 
 #[test]
@@ -229,13 +221,7 @@ fn a_femur_origin_where_the_ligaments_cannot_attach_is_flagged() {
         |v| Point3::new(v.x, v.y - 0.025, v.z),
     );
     let sim = Simulation::from_params(&p).unwrap();
-    assert!(
-        sim.warnings
-            .iter()
-            .any(|w| w.contains("ligament insertions")),
-        "{:?}",
-        sim.warnings
-    );
+    assert_warns(&sim.warnings, "ligament insertions");
     let mut off = p.clone();
     off.ligaments.enabled = false;
     assert!(Simulation::from_params(&off).unwrap().warnings.is_empty());

@@ -82,7 +82,25 @@ impl GeometryArgs {
             );
         }
         let h = p.contact.mesh_size;
-        let grid = implant.bearing_grid(h, p.geometry.knot_spacing)?;
+        // --check builds the contact model a run builds (grid, maps, placement checks);
+        // the grid report reads that model's grid
+        let model = if self.check {
+            Some(knee_core::contact::ContactModel::from_implant(
+                &implant,
+                &p.contact,
+                p.geometry.knot_spacing,
+            )?)
+        } else {
+            None
+        };
+        let own_grid;
+        let grid = match &model {
+            Some(m) => m.grid(),
+            None => {
+                own_grid = implant.bearing_grid(h, p.geometry.knot_spacing)?;
+                &own_grid
+            }
+        };
         println!("tibial grid, h = {:.3} mm:", h * 1e3);
         for c in Condyle::BOTH {
             let nodes = grid.condyle_nodes(c);
@@ -112,7 +130,7 @@ impl GeometryArgs {
             geometry::BEARING_FIT_TOLERANCE * 1e6,
             grid.node_residual_max * 1e6
         );
-        if self.check {
+        if let Some(model) = &model {
             for r in &implant.reports {
                 println!("{}:", r.source);
                 println!(
@@ -128,12 +146,6 @@ impl GeometryArgs {
                     r.orient.non_manifold_edges
                 );
             }
-            // the placement checks of a run (an error exits 2)
-            let model = knee_core::contact::ContactModel::from_implant(
-                &implant,
-                &p.contact,
-                p.geometry.knot_spacing,
-            )?;
             let rest = model.rest_state().position;
             println!(
                 "rest pose (knee extended, first touch): femur origin at X = {:.2} mm, Y = {:.2} mm, Z = {:.2} mm",

@@ -339,27 +339,33 @@ impl Implant {
             KneeSide::Right => StlFrame::RotateY180,
             KneeSide::Left => StlFrame::MirrorX,
         };
-        let part_mesh = |file: &str, bundled: &'static [u8], part: Part| -> Result<(Raw, String)> {
-            if gc6 {
-                let name = format!("gc6_dm {} (bundled)", part.name());
-                let soup = stl::parse(bundled, &name)?;
-                let raw = mesh_from_soup(soup, &name, StlUnits::Metres, gc6_frame, part)?;
-                Ok((raw, name))
-            } else if file.is_empty() {
-                let raw = match part {
-                    Part::Femur => builtin_femur(g),
-                    Part::Insert => builtin_insert(g),
-                };
-                Ok((raw, "built-in".to_string()))
-            } else {
-                Ok((load_stl_mesh(Path::new(file), g, part)?, file.to_string()))
-            }
-        };
-        let (fm, fsrc) = part_mesh(&g.femur_stl, GC6_FEMUR_STL, Part::Femur)?;
-        let (im, isrc) = part_mesh(&g.insert_stl, GC6_INSERT_STL, Part::Insert)?;
-        let refine = |src: &str| if src == "built-in" { 1 } else { g.stl_refine };
-        let (femur, mut fr) = process(fm.0, fm.1, Part::Femur, g, &fsrc, refine(&fsrc))?;
-        let (insert, mut ir) = process(im.0, im.1, Part::Insert, g, &isrc, refine(&isrc))?;
+        // (mesh, source, whether it was read from STL and is to be refined)
+        let part_mesh =
+            |file: &str, bundled: &'static [u8], part: Part| -> Result<(Raw, String, bool)> {
+                if gc6 {
+                    let name = format!("gc6_dm {} (bundled)", part.name());
+                    let soup = stl::parse(bundled, &name)?;
+                    let raw = mesh_from_soup(soup, &name, StlUnits::Metres, gc6_frame, part)?;
+                    Ok((raw, name, true))
+                } else if file.is_empty() {
+                    let raw = match part {
+                        Part::Femur => builtin_femur(g),
+                        Part::Insert => builtin_insert(g),
+                    };
+                    Ok((raw, "built-in".to_string(), false))
+                } else {
+                    Ok((
+                        load_stl_mesh(Path::new(file), g, part)?,
+                        file.to_string(),
+                        true,
+                    ))
+                }
+            };
+        let (fm, fsrc, fstl) = part_mesh(&g.femur_stl, GC6_FEMUR_STL, Part::Femur)?;
+        let (im, isrc, istl) = part_mesh(&g.insert_stl, GC6_INSERT_STL, Part::Insert)?;
+        let refine = |stl: bool| if stl { g.stl_refine } else { 1 };
+        let (femur, mut fr) = process(fm.0, fm.1, Part::Femur, g, &fsrc, refine(fstl))?;
+        let (insert, mut ir) = process(im.0, im.1, Part::Insert, g, &isrc, refine(istl))?;
         fr.source = fsrc;
         ir.source = isrc;
         let builtin = (!gc6 && g.femur_stl.is_empty() && g.insert_stl.is_empty())
