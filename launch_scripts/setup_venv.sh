@@ -13,6 +13,10 @@ PINNED=(
   "mcap==1.6.0"
   "mcap-ros2-support==0.6.0"
   "rosbags==0.11.9"
+  # launch_scripts/read_wear.py (the wear attachments' independent decoder); both also
+  # come with mcap/rosbags, pinned here because the script imports them itself
+  "zstandard==0.26.0"
+  "numpy==2.4.6"
 )
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -135,3 +135,4 @@ knee_sim:
       chunk_size: 1048576         # bytes, uncompressed size at which a chunk closes early
       compression: zstd           # zstd | none
       queue_capacity: 4096        # messages queued to the writer thread; a full queue drops and counts
+      wear_encoding: quantized    # quantized (within 4.8e-7 of each column's max, ~90 kB/cycle at 0.4 mm) | exact (f64)

@@ -1,6 +1,7 @@
 //! Mutation fuzzing of every parser that reads user input: params YAML, gait CSV,
 //! OpenSim .sto, STL (binary and ASCII), CDR payloads of every message type the node
-//! and the readers decode, and MCAP files through `info`, the reader and recovery.
+//! and the readers decode, MCAP files through `info`, the reader and recovery, and the
+//! wear attachments' grid and cycle bodies (compressed and decompressed).
 //!
 //! Each target starts from a valid input and applies random mutations (bit flips, byte
 //! overwrites with boundary values, insertions, deletions, duplicated ranges,
@@ -319,6 +320,64 @@ fn cdr_payloads() {
             .position(|n| *n == name)
             .unwrap();
             r[own].as_ref().map(|_| ()).map_err(|e| e.to_string())
+        });
+    }
+}
+
+#[test]
+fn wear_attachments() {
+    use knee_core::anatomy::Condyle;
+    use knee_core::wear::{NodeAccumulator, WearNode};
+    use knee_io::record::{decode_wear_cycle, decode_wear_grid, encode_wear_cycle};
+    use knee_io::record::{encode_wear_grid, WearEncoding};
+    // a small lattice with contact on part of it
+    let mut nodes = Vec::new();
+    let mut acc = Vec::new();
+    for i in 0..12 {
+        for j in 0..15 {
+            let (x, z) = (i as f64 * 4e-4, j as f64 * 4e-4 - 0.02);
+            nodes.push(WearNode {
+                position: nalgebra::Vector3::new(x, 0.01, z),
+                area: 1.6e-7,
+                thickness: 0.008,
+                condyle: if j < 7 {
+                    Condyle::Medial
+                } else {
+                    Condyle::Lateral
+                },
+            });
+            let on = (i + j) % 3 != 0;
+            acc.push(if on {
+                NodeAccumulator {
+                    sliding: 0.01 * i as f64,
+                    pressure_sliding: 1e5 * (i * j) as f64,
+                    work: 0.1,
+                    work_cos2: -0.05 * j as f64,
+                    work_sin2: 0.0,
+                    contact_time: 0.3,
+                    pressure_time: 2e6 + j as f64,
+                }
+            } else {
+                NodeAccumulator::default()
+            });
+        }
+    }
+    let (grid_body, grid) = encode_wear_grid(&nodes).unwrap();
+    let n = iters(1500);
+    fuzz("wear_grid", &grid_body, n, |b| {
+        decode_wear_grid(b, "grid").map(|_| ())
+    });
+    let grid_raw = zstd::decode_all(&grid_body[..]).unwrap();
+    fuzz("wear_grid_raw", &grid_raw, n, |b| {
+        let body = zstd::encode_all(b, 1).unwrap();
+        decode_wear_grid(&body, "grid").map(|_| ())
+    });
+    for enc in [WearEncoding::Quantized, WearEncoding::Exact] {
+        let body = encode_wear_cycle(3, 3.3, 4.4, &grid, &acc, enc).unwrap();
+        let raw = zstd::decode_all(&body[..]).unwrap();
+        fuzz(&format!("wear_cycle_{enc:?}"), &raw, n, |b| {
+            let body = zstd::encode_all(b, 1).unwrap();
+            decode_wear_cycle(&body, &grid, "cycle").map(|_| ())
         });
     }
 }

@@ -138,7 +138,7 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
         "--out",
         run.to_str().unwrap(),
     ]);
-    // The intact run as Python reads it: one wear attachment per completed cycle.
+    // The intact run as Python reads it: the wear grid, then one attachment per cycle.
     let orig = python_attachments(&py, &run);
     let att = orig["linear"].as_array().unwrap().clone();
     assert_eq!(orig["indexed"].as_array(), Some(&att), "{orig}");
@@ -146,8 +146,9 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
     assert_eq!(
         names,
         [
-            "knee_sim/wear/cycle_000000.json",
-            "knee_sim/wear/cycle_000001.json"
+            "knee_sim/wear/grid.bin",
+            "knee_sim/wear/cycle_000000.bin",
+            "knee_sim/wear/cycle_000001.bin"
         ]
     );
     // Where the last attachment ends, from the `mcap` crate's summary.
@@ -173,7 +174,7 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
         good.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("kept 2 attachments, dropped 0"), "{out}");
+    assert!(out.contains("kept 3 attachments, dropped 0"), "{out}");
     let rec = python_attachments(&py, &good);
     assert_eq!(rec["linear"].as_array(), Some(&att), "{rec}");
     assert_eq!(rec["indexed"].as_array(), Some(&att), "{rec}");
@@ -200,7 +201,8 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
     assert_eq!(listed, expected);
     assert_eq!(info["message_count"].as_u64(), Some(n_msgs));
 
-    // Cut inside the last attachment: the first is kept, the cut one counted as dropped.
+    // Cut inside the last attachment: the grid and the first cycle are kept, the cut one
+    // counted as dropped.
     let torn = dir.join("torn.mcap");
     std::fs::write(
         &torn,
@@ -209,14 +211,14 @@ fn recovering_a_truncated_simulate_run_keeps_its_wear_attachments() {
     .unwrap();
     let good2 = dir.join("good2.mcap");
     let r = knee_io::record::recover(&torn, &good2).unwrap();
-    assert_eq!((r.attachments_kept, r.attachments_dropped), (1, 1), "{r:?}");
+    assert_eq!((r.attachments_kept, r.attachments_dropped), (2, 1), "{r:?}");
     assert!(r
         .lines()
         .iter()
-        .any(|l| l == "kept 1 attachments, dropped 1"));
+        .any(|l| l == "kept 2 attachments, dropped 1"));
     let rec2 = python_attachments(&py, &good2);
-    assert_eq!(rec2["linear"].as_array().unwrap()[..], att[..1], "{rec2}");
-    assert_eq!(rec2["indexed"].as_array().unwrap()[..], att[..1], "{rec2}");
+    assert_eq!(rec2["linear"].as_array().unwrap()[..], att[..2], "{rec2}");
+    assert_eq!(rec2["indexed"].as_array().unwrap()[..], att[..2], "{rec2}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -263,9 +265,9 @@ fn a_recording_that_dropped_messages_fails_and_says_how_many() {
 
 #[test]
 fn wear_attachments_are_written_only_when_wear_is_on() {
-    // knee_sim's own reader lists the attachments (`info --json`); one per completed
-    // cycle with wear on, none with wear.enabled false (all-zero accumulators, 1.4 MB
-    // per cycle at 0.4 mm, were written before)
+    // knee_sim's own reader lists the attachments (`info --json`): the grid and one per
+    // completed cycle with wear on, none with wear.enabled false (all-zero
+    // accumulators, 1.4 MB per cycle at 0.4 mm, were written before)
     let dir = support::scratch("simulate", "wear_off");
     let attachments = |wear: &str| {
         let out = dir.join(format!("run_{wear}.mcap"));
@@ -285,7 +287,99 @@ fn wear_attachments_are_written_only_when_wear_is_on() {
             serde_json::from_str(&knee_sim(&["info", out.to_str().unwrap(), "--json"])).unwrap();
         v["attachments"].as_array().unwrap().len()
     };
-    assert_eq!(attachments("true"), 1);
+    assert_eq!(attachments("true"), 2);
     assert_eq!(attachments("false"), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The wear attachments of a run at the default h = 0.4 mm: each cycle within the
+/// 100 kB budget when quantized; decoded by `launch_scripts/read_wear.py` (an
+/// independent decoder written from the format's documentation, on the PyPI `mcap`,
+/// `zstandard` and `numpy`), every quantized accumulator within its stated bound
+/// (2⁻²¹ × its column's largest value) of the exact run's, and knee_sim's reader
+/// agreeing with the Python one on both.
+#[test]
+fn wear_attachments_are_compact_within_their_bound_and_read_by_an_independent_decoder() {
+    let Some(py) = python() else { return };
+    let dir = support::scratch("simulate", "wear_format");
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec!["simulate", "-q", "--cycles", "1", "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        let h = std::thread::spawn(move || {
+            let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+            knee_sim(&a);
+        });
+        (out, h)
+    };
+    let (q, hq) = run("q.mcap", &[]);
+    let (e, he) = run("e.mcap", &["-p", "record.wear_encoding:=exact"]);
+    hq.join().unwrap();
+    he.join().unwrap();
+
+    let sizes = |f: &Path| -> Vec<(String, u64)> {
+        let bytes = std::fs::read(f).unwrap();
+        let s = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        s.attachment_indexes
+            .iter()
+            .map(|i| (i.name.clone(), i.data_size))
+            .collect()
+    };
+    let qs = sizes(&q);
+    assert_eq!(qs.len(), 2, "{qs:?}");
+    assert_eq!(qs[0].0, "knee_sim/wear/grid.bin");
+    assert_eq!(qs[1].0, "knee_sim/wear/cycle_000000.bin");
+    assert!(qs[1].1 <= 100_000, "a quantized cycle at 0.4 mm: {qs:?}");
+    let es = sizes(&e);
+    assert!(es[1].1 > qs[1].1 * 2, "exact {es:?} vs quantized {qs:?}");
+
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_wear.py");
+    let o = Command::new(&py)
+        .arg(&script)
+        .arg(&q)
+        .arg(&e)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "check_wear.py: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let columns = knee_io::record::WEAR_COLUMNS;
+    let bound = 2f64.powi(-21) * (1.0 + 1e-9);
+    for c in columns {
+        let r = j["error_over_max"][c].as_f64().unwrap();
+        assert!(
+            r <= bound,
+            "{c}: error {r} of the column's max, bound {bound}"
+        );
+    }
+    assert!(j["contact_nodes"].as_u64().unwrap() > 1000, "{j}");
+    // knee_sim's reader and the Python decoder agree (column sums)
+    for (file, key) in [(&q, "sums_quantized"), (&e, "sums_exact")] {
+        let rec = knee_io::record::read_wear_cycles(file).unwrap();
+        assert_eq!(rec.cycles.len(), 1);
+        let acc = &rec.cycles[0].accumulators;
+        let sum = |f: fn(&knee_core::wear::NodeAccumulator) -> f64| acc.iter().map(f).sum::<f64>();
+        let ours = [
+            sum(|a| a.sliding),
+            sum(|a| a.pressure_sliding),
+            sum(|a| a.work),
+            sum(|a| a.work_cos2),
+            sum(|a| a.work_sin2),
+            sum(|a| a.contact_time),
+            sum(|a| a.pressure_time),
+        ];
+        for (c, v) in columns.iter().zip(ours) {
+            let p = j[key][c].as_f64().unwrap();
+            assert!(
+                (v - p).abs() <= 1e-12 * p.abs().max(1e-300),
+                "{key} {c}: knee_sim {v} vs Python {p}"
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

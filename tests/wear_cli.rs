@@ -11,7 +11,7 @@ use support::{knee_sim, scratch};
 
 use knee_core::anatomy::Condyle;
 use knee_core::wear::{NodeAccumulator, WearNode};
-use knee_io::record::{read_wear_cycles, record_wear_cycle, RecordOptions, Recorder};
+use knee_io::record::{read_wear_cycles, RecordOptions, Recorder, WearEncoding, WearWriter};
 use nalgebra::Vector3;
 
 const AREA: f64 = 1.6e-7; // (0.4 mm)²
@@ -56,13 +56,27 @@ fn accumulators(scale: f64) -> Vec<NodeAccumulator> {
     vec![pin, circle, NodeAccumulator::default()]
 }
 
-fn write_run(path: &Path, cycles: &[f64]) {
+fn write_run_as(path: &Path, cycles: &[f64], encoding: WearEncoding) {
     let rec = Recorder::create(path, RecordOptions::default()).unwrap();
+    let mut wear = WearWriter::new(encoding);
     for (k, &scale) in cycles.iter().enumerate() {
         let t0 = 1.1 * k as f64;
-        record_wear_cycle(&rec, k, t0, t0 + 1.1, &nodes(), &accumulators(scale)).unwrap();
+        wear.record(&rec, k, t0, t0 + 1.1, &nodes(), &accumulators(scale))
+            .unwrap();
     }
     rec.close().unwrap();
+}
+
+fn write_run(path: &Path, cycles: &[f64]) {
+    write_run_as(path, cycles, WearEncoding::Exact);
+}
+
+thread_local! {
+    /// Relative tolerance of [`close`]: 1e-9 for exact attachments; for quantized ones
+    /// each accumulator is within 2⁻²¹ of its column's largest value (here at most
+    /// 0.5/0.2 × 2⁻²¹ ≈ 1.2e-6 of itself), and the wear outputs are products and
+    /// quotients of a few of them.
+    static TOL: std::cell::Cell<f64> = const { std::cell::Cell::new(1e-9) };
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -71,7 +85,7 @@ fn json(path: &Path) -> serde_json::Value {
 
 fn close(a: f64, b: f64, what: &str) {
     assert!(
-        (a - b).abs() <= 1e-9 * b.abs().max(1e-300),
+        (a - b).abs() <= TOL.get() * b.abs().max(1e-300),
         "{what}: {a} vs {b}"
     );
 }
@@ -99,9 +113,20 @@ fn creep(contact_s: f64, mean_mpa: f64, n: f64) -> f64 {
 
 #[test]
 fn wear_json_csv_and_maps_match_hand_calculations() {
-    let dir = scratch("wear_cli", "hand");
+    hand_check(WearEncoding::Exact, 1e-9);
+}
+
+#[test]
+fn quantized_attachments_give_the_hand_values_within_their_bound() {
+    hand_check(WearEncoding::Quantized, 1e-5);
+}
+
+fn hand_check(encoding: WearEncoding, tol: f64) {
+    TOL.set(tol);
+    let dir = scratch("wear_cli", &format!("hand_{encoding:?}"));
     let run = dir.join("run.mcap");
-    write_run(&run, &[0.5, 1.0]); // cycle 0 at half the sliding, cycle 1 the steady one
+    // cycle 0 at half the sliding, cycle 1 the steady one
+    write_run_as(&run, &[0.5, 1.0], encoding);
     let out = dir.join("out");
     let o = knee_sim(&[
         "wear",
@@ -271,7 +296,7 @@ fn truncated_recording_keeps_its_complete_cycles() {
         accumulators(1.0),
         "exact round trip"
     );
-    assert_eq!(rec.cycles[1].nodes, nodes());
+    assert_eq!(*rec.cycles[1].nodes, nodes());
     let o = knee_sim(&[
         "wear",
         cut.to_str().unwrap(),

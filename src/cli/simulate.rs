@@ -10,7 +10,7 @@ use knee_core::gait::Gait;
 use knee_core::sim::{cycle_period, run_cycles, Driver, Sample, SampleRates, Simulation};
 use knee_core::wear::{WearMethod, WearSnapshot};
 use knee_io::outputs::Event;
-use knee_io::record::{record_wear_cycle, RecordOptions, Recorder, TableRecorder};
+use knee_io::record::{RecordOptions, Recorder, TableRecorder, WearWriter};
 use knee_io::Params;
 use serde_json::json;
 
@@ -57,6 +57,7 @@ pub struct SimulateArgs {
 fn record_sample(
     r: &Recorder,
     table: &TableRecorder,
+    wear: &mut WearWriter,
     d: &Driver,
     kind: Sample,
 ) -> knee_io::Result<()> {
@@ -82,7 +83,7 @@ fn record_sample(
                 // there is wear to store: with wear.enabled false they are all zero
                 if d.sim.model.params.wear.enabled {
                     let (t0, t1) = c.span;
-                    record_wear_cycle(r, c.summary.index, t0, t1, nodes, &c.wear)?;
+                    wear.record(r, c.summary.index, t0, t1, nodes, &c.wear)?;
                 }
             }
         }
@@ -130,12 +131,13 @@ impl SimulateArgs {
             pose: params.publish_rate,
             pressure: params.pressure_rate,
         };
+        let mut wear = WearWriter::new(params.record.wear_encoding);
         let mut driver = Driver::new(sim, cycle);
         let wall = Instant::now();
         let result: knee_io::Result<()> =
             run_cycles(&mut driver, &gait, self.cycles, rates, &mut |d, kind| {
                 if let (Some(rec), Some(table)) = (&recorder, &table) {
-                    record_sample(rec, table, d, kind)?;
+                    record_sample(rec, table, &mut wear, d, kind)?;
                 }
                 let done = d.time() - t_start;
                 bar.set_position((done * 1000.0) as u64);

@@ -16,9 +16,10 @@ use knee_study::wear_report::{map_panel, write_node_csv, WearJson};
 use super::{ParamArgs, UsageError};
 
 const AFTER_HELP: &str = "\
-The run stores, once per completed gait cycle, the tibial grid nodes and their wear
-accumulators (MCAP attachments `knee_sim/wear/cycle_NNNNNN.json`). This command takes one
-cycle (default: the last one, the steady state), computes per node the cross-shear ratio,
+The run stores the tibial grid nodes once and, per completed gait cycle, their wear
+accumulators (MCAP attachments `knee_sim/wear/grid.bin`, `knee_sim/wear/cycle_NNNNNN.bin`;
+record.wear_encoding: quantized within 4.8e-7 of each column's largest value, or exact;
+older recordings' `.json` cycles are read too). This command takes one cycle (default: the last one, the steady state), computes per node the cross-shear ratio,
 the principal molecular orientation, the linear wear per cycle of methods i (Archard,
 wear.archard_factor), ii (Kang) and iii (Abdelgaied) and the creep after N cycles
 (Lee–Pienkowski), and writes into --out:

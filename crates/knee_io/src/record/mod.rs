@@ -12,7 +12,7 @@
 //!   [`RawMessage::decode`] into the [`crate::msgs`] types.
 //! - [`info()`]: what `knee_sim info` prints, like `ros2 bag info`.
 //! - [`recover()`]: `knee_sim info --recover`: the intact part of a damaged file.
-//! - [`record_wear_cycle`] / [`read_wear_cycles`]: per-cycle wear data (grid nodes and
+//! - [`WearWriter`] / [`read_wear_cycles`]: per-cycle wear data (grid nodes and
 //!   accumulators) as MCAP attachments, for `knee_sim wear`.
 
 mod bag;
@@ -40,9 +40,10 @@ pub use scan::MAGIC;
 pub use stats::{RecordStats, TopicStats};
 pub use table::TableRecorder;
 pub use wear_store::{
-    decode_wear_cycle, encode_wear_cycle, read_wear_cycles, record_wear_cycle,
-    wear_attachment_name, WearCycle, WearRecording, WEAR_ATTACHMENT_PREFIX, WEAR_FORMAT,
-    WEAR_FORMAT_VERSION, WEAR_MEDIA_TYPE,
+    decode_wear_cycle, decode_wear_cycle_v1, decode_wear_grid, encode_wear_cycle, encode_wear_grid,
+    read_wear_cycles, wear_attachment_name, WearCycle, WearEncoding, WearGrid, WearRecording,
+    WearWriter, WEAR_ATTACHMENT_PREFIX, WEAR_COLUMNS, WEAR_FORMAT, WEAR_FORMAT_VERSION,
+    WEAR_GRID_ATTACHMENT, WEAR_GRID_FORMAT, WEAR_MEDIA_TYPE,
 };
 pub use writer::{Channel, RawChannel, RecordOptions, Recorder};
 
@@ -74,6 +75,11 @@ pub struct RecordParams {
     /// Messages the queue to the writer thread holds; when it is full new messages are
     /// dropped and counted. Default 4096.
     pub queue_capacity: u64,
+    /// How each cycle's wear accumulators are stored (the attachments `knee_sim wear`
+    /// reads): `quantized` (integers on a step of 2⁻²⁰ × each column's largest value,
+    /// so within 4.8·10⁻⁷ of it; ≈ 90 kB per cycle at h = 0.4 mm) or `exact` (the
+    /// `f64` values; ≈ 340 kB). Default `quantized`.
+    pub wear_encoding: WearEncoding,
 }
 
 impl Default for RecordParams {
@@ -83,6 +89,7 @@ impl Default for RecordParams {
             chunk_size: 1 << 20,
             compression: Compression::Zstd,
             queue_capacity: 4096,
+            wear_encoding: WearEncoding::Quantized,
         }
     }
 }
