@@ -383,3 +383,43 @@ fn wear_attachments_are_compact_within_their_bound_and_read_by_an_independent_de
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A full disk (`/dev/full` answers every write with ENOSPC): the run fails with the
+/// operating system's reason and what to do, on one line with one "recording" prefix,
+/// and the summary is still written, saying what happened to the recording.
+#[test]
+fn a_full_disk_is_named_and_the_summary_is_still_written() {
+    if !Path::new("/dev/full").exists() {
+        eprintln!("no /dev/full here: skipped");
+        return;
+    }
+    let dir = support::scratch("simulate", "enospc");
+    let summary = dir.join("run.json");
+    let (code, _, err) = knee_sim_status(&[
+        "simulate",
+        "-q",
+        "--cycles",
+        "1",
+        "-p",
+        "contact.mesh_size:=0.001",
+        "--out",
+        "/dev/full",
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(line.contains("No space left on device"), "{line}");
+    assert!(line.contains("the disk is full"), "{line}");
+    assert_eq!(line.matches("recording /dev/full").count(), 1, "{line}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let e = s["record"]["error"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(e.contains("No space left on device"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -111,7 +111,11 @@ impl SimulateArgs {
             )?),
             None => None,
         };
-        let table = recorder.as_ref().map(TableRecorder::offline).transpose()?;
+        // A recording that fails from the start (a full disk) still gives a summary.
+        let (table, table_error) = match recorder.as_ref().map(TableRecorder::offline).transpose() {
+            Ok(t) => (t, None),
+            Err(e) => (None, Some(e)),
+        };
         let show = !self.quiet && std::io::stderr().is_terminal();
         let bar = if show {
             let b = ProgressBar::new((self.cycles as f64 * cycle * 1000.0) as u64);
@@ -134,8 +138,9 @@ impl SimulateArgs {
         let mut wear = WearWriter::new(params.record.wear_encoding);
         let mut driver = Driver::new(sim, cycle);
         let wall = Instant::now();
-        let result: knee_io::Result<()> =
-            run_cycles(&mut driver, &gait, self.cycles, rates, &mut |d, kind| {
+        let result: knee_io::Result<()> = match table_error {
+            Some(e) => Err(e),
+            None => run_cycles(&mut driver, &gait, self.cycles, rates, &mut |d, kind| {
                 if let (Some(rec), Some(table)) = (&recorder, &table) {
                     record_sample(rec, table, &mut wear, d, kind)?;
                 }
@@ -145,24 +150,34 @@ impl SimulateArgs {
                     bar.set_message(format!("cycle {} done", d.cycles().len()));
                 }
                 Ok(())
-            });
+            }),
+        };
         bar.finish_and_clear();
         let wall_s = wall.elapsed().as_secs_f64();
         let sim_s = driver.time() - t_start;
-        let mut stats = None;
+        // A recording that cannot be finished (a full disk) still gets its run summary
+        // written; the error is returned after it.
+        let (mut stats, mut record_error) = (None, None);
         if let Some(rec) = recorder {
-            stats = Some(rec.close()?);
+            match rec.close() {
+                Ok(st) => stats = Some(st),
+                Err(e) => record_error = Some(e),
+            }
         }
         let mut summary = summary_json(&params, &driver, &gait, sim_s, wall_s, &result);
-        if let (Some(st), Some(obj)) = (&stats, summary.as_object_mut()) {
-            obj.insert(
-                "record".into(),
-                json!({
-                    "file": st.file.display().to_string(),
-                    "messages": st.messages,
-                    "dropped": st.dropped,
-                }),
-            );
+        if let Some(obj) = summary.as_object_mut() {
+            if let Some(st) = &stats {
+                obj.insert(
+                    "record".into(),
+                    json!({
+                        "file": st.file.display().to_string(),
+                        "messages": st.messages,
+                        "dropped": st.dropped,
+                    }),
+                );
+            } else if let Some(e) = &record_error {
+                obj.insert("record".into(), json!({ "error": e.to_string() }));
+            }
         }
         if let Some(p) = &self.summary {
             std::fs::write(p, serde_json::to_string_pretty(&summary)? + "\n")
@@ -184,6 +199,9 @@ impl SimulateArgs {
                 .unwrap_or_default()
         );
         result?;
+        if let Some(e) = record_error {
+            return Err(e.into());
+        }
         if let Some(st) = stats.filter(|s| s.dropped > 0) {
             let lost: Vec<String> = st
                 .topics

@@ -186,6 +186,28 @@ struct WriterSummary {
     per_channel: BTreeMap<u16, u64>,
 }
 
+/// What an `mcap` write error means: the operating system's own message for an I/O
+/// error (the `mcap` crate's text, "I/O error from writing, or reading a compression
+/// stream", hides it), with what to do when the disk is full.
+fn mcap_message(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io_message(io),
+        other => other.to_string(),
+    }
+}
+
+fn io_message(io: &std::io::Error) -> String {
+    if io.kind() == std::io::ErrorKind::StorageFull {
+        format!(
+            "{io}: the disk is full; the chunks written before are on disk (`knee_sim info \
+             --recover FILE --out NEW` saves them once there is space); free space or record \
+             to another disk"
+        )
+    } else {
+        io.to_string()
+    }
+}
+
 fn record_err(path: &Path, message: impl Into<String>) -> Error {
     Error::Record {
         path: path.display().to_string(),
@@ -238,7 +260,7 @@ impl Recorder {
             .compression_threads(0);
         let writer = options
             .create(BufWriter::with_capacity(1 << 20, out))
-            .map_err(|e| record_err(&file, e.to_string()))?;
+            .map_err(|e| record_err(&file, mcap_message(&e)))?;
         let (tx, rx) = mpsc::sync_channel(opts.queue_capacity.max(1));
         let failure = Arc::new(Mutex::new(None));
         let thread = {
@@ -250,7 +272,13 @@ impl Recorder {
                 .spawn(move || {
                     let r = writer_thread(writer, rx, &opts, &thread_file);
                     if let Err(e) = &r {
-                        *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
+                        // what went wrong, without the "recording FILE:" prefix that
+                        // `stopped` adds again
+                        let why = match e {
+                            Error::Record { message, .. } => message.clone(),
+                            other => other.to_string(),
+                        };
+                        *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(why);
                     }
                     r
                 })
@@ -526,7 +554,7 @@ fn writer_thread(
     opts: &RecordOptions,
     file: &Path,
 ) -> Result<WriterSummary> {
-    let err = |e: mcap::McapError| record_err(file, e.to_string());
+    let err = |e: mcap::McapError| record_err(file, mcap_message(&e));
     let mut ids: HashMap<u16, u16> = HashMap::new();
     let mut schemas: HashMap<String, u16> = HashMap::new();
     let mut sequence: HashMap<u16, u32> = HashMap::new();
@@ -637,8 +665,8 @@ fn writer_thread(
                 let r = r.and_then(|()| w.flush());
                 chunk_start = None;
                 definitions_pending = false;
-                let failed = r.as_ref().err().map(|e| e.to_string());
-                let _ = done.send(r.map_err(|e| e.to_string()));
+                let failed = r.as_ref().err().map(mcap_message);
+                let _ = done.send(r.map_err(|e| mcap_message(&e)));
                 if let Some(why) = failed {
                     return Err(record_err(file, why));
                 }
@@ -654,7 +682,9 @@ fn writer_thread(
     let summary = w.finish().map_err(err)?;
     s.chunks = summary.chunk_indexes.len() as u64;
     let mut out = w.into_inner();
-    out.flush().map_err(|e| Error::io(file, e))?;
-    out.get_ref().sync_all().map_err(|e| Error::io(file, e))?;
+    out.flush().map_err(|e| record_err(file, io_message(&e)))?;
+    out.get_ref()
+        .sync_all()
+        .map_err(|e| record_err(file, io_message(&e)))?;
     Ok(s)
 }
