@@ -304,6 +304,12 @@ def faults_scenario(peer):
     for bad in [dict(phi=float("nan")), dict(phi=3.0), dict(phi=-1.0)]:
         peer.w_flex.write(Float64(data=bad["phi"]))
         peer.run(0.02, t0, normal)
+    # A flood of flexion jumps, 2 rad and 0 rad every 10 ms (hundreds of rad/s): dropped
+    # as jumps, so the physics is not driven into divergence by them.
+    for i in range(20):
+        peer.publish(t0, phi=2.0 if i % 2 == 0 else 0.0)
+        peer.run(0.01, t0, normal, rate=1.0)
+    peer.run(0.05, t0, normal)
     for fy, fx, m in [(float("nan"), 0.0, 0.0), (-30000.0, 0.0, 0.0), (-500.0, 0.0, 5000.0)]:
         ns = time.time_ns()
         peer.w_load.write(WrenchStamped(
@@ -352,6 +358,8 @@ def faults_scenario(peer):
         report["dropped"] = {k: last[k] for k in last if k.startswith("dropped")}
         check(int(last["dropped_not_finite"]) == 2, f"dropped_not_finite {last['dropped_not_finite']}")
         check(int(last["dropped_flexion_range"]) == 2, f"dropped_flexion_range {last['dropped_flexion_range']}")
+        check(int(last.get("dropped_flexion_jump", -1)) >= 10,
+              f"dropped_flexion_jump {last.get('dropped_flexion_jump')} (20 jumps sent)")
         check(int(last["dropped_absurd_force"]) == 1, "dropped_absurd_force")
         check(int(last["dropped_absurd_moment"]) == 1, "dropped_absurd_moment")
         check(int(last["dropped_off_clock"]) == 1, f"dropped_off_clock {last['dropped_off_clock']}")
@@ -362,6 +370,10 @@ def faults_scenario(peer):
         check(any(s.level == 1 and "holding" in s.message for _, s, _ in ins), "no WARN for the input timeout")
     state = [(w, s, v) for (w, s, v) in sts if s.name == "knee_sim: state"]
     check(any(s.level == 2 and int(v["divergences"]) >= 1 for _, s, v in state), "no ERROR state after the divergence")
+    # ERROR is said at the divergence; seconds later, running again, it is not
+    if check(state, "no state diagnostics"):
+        w_last, s_last, _ = state[-1]
+        check(s_last.level != 2, f"state still ERROR {w_last - t0:.1f} s into the run: {s_last.message}")
     logs = [s for _, s in g["rosout"]]
     report["rosout"] = [(s.level, s.msg[:80]) for s in logs][:12]
     check(any(s.level == 30 and "dropped" in s.msg for s in logs), "no rosout WARN about a dropped input")

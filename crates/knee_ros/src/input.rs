@@ -13,7 +13,8 @@
 //!
 //! Bad samples are dropped and counted ([`Rejection`]): non-finite values, a force
 //! above [`MAX_FORCE`] or a moment above [`MAX_MOMENT`], a flexion outside
-//! [`FLEXION_RANGE`], a stamp older than the newest sample already held, or a stamp
+//! [`FLEXION_RANGE`] or changing faster than [`MAX_FLEXION_RATE`] from the sample
+//! before, a stamp older than the newest sample already held, or a stamp
 //! more than [`OFF_CLOCK`] away from the node's clock (a different time base: a bag's
 //! stamps replayed into a node on wall time).
 
@@ -32,6 +33,13 @@ pub const MAX_FORCE: f64 = 20_000.0;
 pub const MAX_MOMENT: f64 = 2_000.0;
 /// Accepted flexion angles [rad] (−29° … 143°).
 pub const FLEXION_RANGE: (f64, f64) = (-0.5, 2.5);
+/// Fastest accepted flexion change between two samples [rad/s] (≈ 1,700°/s). The knee's
+/// fastest motion, the swing of sprinting, stays under about 1,400°/s (24 rad/s); level
+/// walking under 7 rad/s. A sample that would mean more is a jump the physics cannot
+/// follow (the prescribed flexion's acceleration would be of order 10⁴ rad/s² at 100 Hz):
+/// it is dropped, and a real step in the input is followed once the time since the last
+/// accepted sample makes it possible (0.3 rad after 10 ms, 1 rad after 33 ms).
+pub const MAX_FLEXION_RATE: f64 = 30.0;
 /// How far back samples are kept [s].
 pub const HISTORY: f64 = 2.0;
 /// A stamp farther than this from the node's clock [s] is on another time base, not
@@ -81,6 +89,8 @@ pub enum Rejection {
     FlexionOutOfRange,
     /// Stamp older than the newest sample held (out of order).
     Stale,
+    /// Flexion changing faster than [`MAX_FLEXION_RATE`] from the previous sample.
+    FlexionJump,
     /// Stamp more than [`OFF_CLOCK`] from the node's clock.
     OffClock,
     /// The message's bytes do not decode as its type (a truncated or foreign CDR
@@ -100,6 +110,7 @@ impl Rejection {
             Rejection::AbsurdMoment => "moment magnitude above 2 kN·m",
             Rejection::FlexionOutOfRange => "flexion outside -0.5…2.5 rad",
             Rejection::Stale => "stamp older than the newest sample",
+            Rejection::FlexionJump => "flexion changing faster than 30 rad/s from the last sample",
             Rejection::OffClock => "stamp more than 60 s away from the node's clock",
             Rejection::Undecodable => "payload that does not decode (truncated or another type)",
             Rejection::WrongFrame => "load in a frame other than `tibia`",
@@ -114,6 +125,7 @@ impl Rejection {
             Rejection::AbsurdMoment => "dropped_absurd_moment",
             Rejection::FlexionOutOfRange => "dropped_flexion_range",
             Rejection::Stale => "dropped_stale",
+            Rejection::FlexionJump => "dropped_flexion_jump",
             Rejection::OffClock => "dropped_off_clock",
             Rejection::Undecodable => "dropped_undecodable",
             Rejection::WrongFrame => "dropped_wrong_frame",
@@ -121,12 +133,13 @@ impl Rejection {
     }
 
     /// Every rejection kind.
-    pub const ALL: [Rejection; 8] = [
+    pub const ALL: [Rejection; 9] = [
         Rejection::NotFinite,
         Rejection::AbsurdForce,
         Rejection::AbsurdMoment,
         Rejection::FlexionOutOfRange,
         Rejection::Stale,
+        Rejection::FlexionJump,
         Rejection::OffClock,
         Rejection::Undecodable,
         Rejection::WrongFrame,
@@ -230,6 +243,11 @@ impl InputBuffer {
                 return Ok(());
             }
             _ => {}
+        }
+        if let Some(k) = self.flexion.back() {
+            if (angle - k.angle).abs() > MAX_FLEXION_RATE * (t - k.t) {
+                return Err(self.count(Rejection::FlexionJump));
+            }
         }
         let knot = FlexionKnot::new(self.flexion.iter(), t, angle);
         if let (1, Some(first)) = (self.flexion.len(), self.flexion.front_mut()) {
@@ -432,7 +450,7 @@ mod tests {
             b.push_flexion(t, 0.5 + 0.6 * (w * t).sin()).unwrap();
         }
         let before = b.window(0.1);
-        b.push_flexion(0.2, 1.4).unwrap(); // far off the motion
+        b.push_flexion(0.2, 1.3).unwrap(); // far off the motion (24 rad/s from the last)
         let after = b.window(0.1);
         for k in 0..=180 {
             let t = 0.1 + k as f64 * 0.0005;
@@ -583,6 +601,11 @@ mod tests {
         assert_eq!(b.push_flexion(0.0, -0.6), Err(Rejection::FlexionOutOfRange));
         assert!(b.push_flexion(0.1, 0.3).is_ok());
         assert_eq!(b.push_flexion(0.05, 0.3), Err(Rejection::Stale));
+        // 0.3 → 2.0 rad in 10 ms (170 rad/s): a jump; the same step 60 ms after the
+        // last accepted sample (28 rad/s) is followed
+        assert_eq!(b.push_flexion(0.11, 2.0), Err(Rejection::FlexionJump));
+        assert_eq!(b.push_flexion(0.12, 2.0), Err(Rejection::FlexionJump));
+        assert!(b.push_flexion(0.16, 0.3 + 1.68).is_ok());
         let big = Vector3::new(0.0, -20_001.0, 0.0);
         assert_eq!(b.push_load(0.1, big, z), Err(Rejection::AbsurdForce));
         assert_eq!(
@@ -606,14 +629,15 @@ mod tests {
         assert_eq!(b.check_stamp(w, 0.1 - 59.5, 0.1), Ok(false));
         assert_eq!(b.check_stamp(Which::Flexion, 0.1 + 59.5, 0.1), Ok(false));
         let c = b.counters();
-        assert_eq!((c.flexion_accepted, c.load_accepted), (1, 1));
+        assert_eq!((c.flexion_accepted, c.load_accepted), (2, 1));
+        assert_eq!(c.dropped(Rejection::FlexionJump), 2);
         assert_eq!(c.dropped(Rejection::NotFinite), 2);
         assert_eq!(c.dropped(Rejection::FlexionOutOfRange), 2);
         assert_eq!(c.dropped(Rejection::Stale), 1);
         assert_eq!(c.dropped(Rejection::AbsurdForce), 1);
         assert_eq!(c.dropped(Rejection::AbsurdMoment), 1);
         assert_eq!(c.dropped(Rejection::OffClock), 2);
-        assert_eq!(c.dropped_total(), 9);
+        assert_eq!(c.dropped_total(), 11);
     }
 
     #[test]

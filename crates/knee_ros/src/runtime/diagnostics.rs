@@ -16,8 +16,20 @@ use crate::input::{InputCounters, Rejection};
 pub const LAG_WARN: f64 = 0.1;
 /// Physics backlog above which `/diagnostics` says ERROR [s].
 pub const LAG_ERROR: f64 = 1.0;
-/// How long a divergence keeps `/diagnostics` at ERROR [s of wall time].
+/// How long after a divergence `/diagnostics` still says WARN ("recovered") [wall
+/// time]. ERROR is said once, in the report published at the divergence.
 pub const DIVERGENCE_LATCH: Duration = Duration::from_secs(5);
+
+/// Where the last divergence stands for a report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DivergenceStatus {
+    /// None, or longer ago than [`DIVERGENCE_LATCH`].
+    None,
+    /// Since the previous report: ERROR.
+    New,
+    /// Reported already, this long ago [s of wall time]; the physics runs again: WARN.
+    Recovered(f64),
+}
 /// The period of `/diagnostics` [wall time].
 pub const PERIOD: Duration = Duration::from_secs(1);
 
@@ -137,10 +149,10 @@ pub struct Now<'a> {
     pub overruns: u64,
     /// Run state.
     pub state: RunState,
-    /// Divergences since start, and the last one's text (`recent`: within the latch).
+    /// Divergences since start, the last one's text and where it stands.
     pub divergences: u64,
     pub last_divergence: Option<&'a str>,
-    pub divergence_recent: bool,
+    pub divergence: DivergenceStatus,
     /// The parameters in force.
     pub params: &'a Params,
     /// Mesh coarsenings so far (`0.60 mm at t = 3.20 s`).
@@ -161,7 +173,7 @@ pub fn statuses(f: &PeriodFigures, n: &Now<'_>) -> Vec<DiagnosticStatus> {
         (Some(c), Some(k)) => c - k,
         _ => f64::NAN,
     };
-    let (rt_level, rt_msg) = if n.divergence_recent {
+    let (rt_level, rt_msg) = if n.divergence == DivergenceStatus::New {
         (
             DiagnosticStatus::ERROR,
             "simulation diverged and was reset".to_string(),
@@ -178,6 +190,11 @@ pub fn statuses(f: &PeriodFigures, n: &Now<'_>) -> Vec<DiagnosticStatus> {
                 "physics behind the clock: backlog {:.3} s, {} overruns ({policy})",
                 f.backlog_max, f.new_overruns
             ),
+        )
+    } else if let DivergenceStatus::Recovered(ago) = n.divergence {
+        (
+            DiagnosticStatus::WARN,
+            format!("keeping up; recovered from a divergence {ago:.1} s ago"),
         )
     } else {
         (DiagnosticStatus::OK, "keeping up".to_string())
@@ -241,12 +258,11 @@ pub fn statuses(f: &PeriodFigures, n: &Now<'_>) -> Vec<DiagnosticStatus> {
         outputs::status(&name("inputs"), in_level, in_msg, in_values),
         outputs::status(
             &name("state"),
-            if n.divergence_recent {
-                DiagnosticStatus::ERROR
-            } else if n.state == RunState::Running {
-                DiagnosticStatus::OK
-            } else {
-                DiagnosticStatus::WARN
+            match n.divergence {
+                DivergenceStatus::New => DiagnosticStatus::ERROR,
+                DivergenceStatus::Recovered(_) => DiagnosticStatus::WARN,
+                DivergenceStatus::None if n.state == RunState::Running => DiagnosticStatus::OK,
+                DivergenceStatus::None => DiagnosticStatus::WARN,
             },
             n.state.text(),
             vec![
@@ -300,7 +316,11 @@ mod tests {
             state,
             divergences: recent as u64,
             last_divergence: recent.then_some("diverged"),
-            divergence_recent: recent,
+            divergence: if recent {
+                DivergenceStatus::New
+            } else {
+                DivergenceStatus::None
+            },
             params: &params,
             coarsened: &[],
             flexion_moment: 0.0,

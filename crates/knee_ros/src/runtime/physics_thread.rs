@@ -15,7 +15,7 @@ use knee_io::outputs;
 use knee_io::params::OverrunPolicy;
 use knee_io::Params;
 
-use super::diagnostics::{self, Now, Period, DIVERGENCE_LATCH, LAG_WARN};
+use super::diagnostics::{self, DivergenceStatus, Now, Period, DIVERGENCE_LATCH, LAG_WARN};
 use super::inputs::Inputs;
 use super::live_params::ParamChange;
 use super::log::Logger;
@@ -114,6 +114,8 @@ struct PhysicsLoop {
     simulated: f64,
     divergences: u64,
     last_divergence: Option<(Instant, String)>,
+    /// The last divergence was in a published report (ERROR once, then WARN).
+    divergence_reported: bool,
     overruns: u64,
     cycles_completed: u64,
     compute: Duration,
@@ -150,6 +152,7 @@ impl PhysicsLoop {
             simulated: 0.0,
             divergences: 0,
             last_divergence: None,
+            divergence_reported: true,
             overruns: 0,
             cycles_completed: 0,
             compute: Duration::ZERO,
@@ -266,10 +269,14 @@ impl PhysicsLoop {
     }
 
     fn report_diagnostics(&mut self, plan: &Plan, r: &Reading) {
-        let recent = self
-            .last_divergence
-            .as_ref()
-            .is_some_and(|(at, _)| at.elapsed() < DIVERGENCE_LATCH);
+        let divergence = match &self.last_divergence {
+            Some(_) if !self.divergence_reported => DivergenceStatus::New,
+            Some((at, _)) if at.elapsed() < DIVERGENCE_LATCH => {
+                DivergenceStatus::Recovered(at.elapsed().as_secs_f64())
+            }
+            _ => DivergenceStatus::None,
+        };
+        self.divergence_reported = true;
         let now = Now {
             t: self.t,
             clock: self.sh.clock.t(),
@@ -281,7 +288,7 @@ impl PhysicsLoop {
             state: plan.state,
             divergences: self.divergences,
             last_divergence: self.last_divergence.as_ref().map(|d| d.1.as_str()),
-            divergence_recent: recent,
+            divergence,
             params: &self.params,
             coarsened: &self.coarsening.done,
             flexion_moment: self.flexion_moment,
@@ -372,6 +379,7 @@ impl PhysicsLoop {
             self.divergences
         ));
         self.last_divergence = Some((Instant::now(), what));
+        self.divergence_reported = false;
         self.restart(t_evt);
         // Publish the event now rather than at the next diagnostics period.
         self.period.report_now();
