@@ -499,3 +499,44 @@ fn ros_security_enforce_refuses_and_permissive_says_unsecured() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("runs UNSECURED"), "{err}");
 }
+
+#[test]
+fn a_node_recording_that_dropped_messages_fails_and_says_how_many() {
+    if !netns::test_guard("a_node_recording_that_dropped_messages_fails_and_says_how_many") {
+        return;
+    }
+    let dir = support::scratch("node", "dropped");
+    let out = dir.join("run.mcap");
+    // a one-message queue cannot hold the bursts of one publish instant
+    let mut child = spawn_node(
+        "67",
+        &[
+            "--gait",
+            "bags/walking.mcap",
+            "--record",
+            out.to_str().unwrap(),
+            "--duration",
+            "1",
+            "--ros-args",
+            "-p",
+            "record.queue_capacity:=1",
+            "-p",
+            "contact.mesh_size:=0.001",
+        ],
+    );
+    let lines = stderr_lines(&mut child);
+    let (ok, log) = finish(child, lines, Duration::from_secs(120));
+    assert!(!ok, "a recording with drops must not exit 0:\n{log}");
+    assert!(log.contains("DROPPED"), "{log}");
+    let err = log
+        .lines()
+        .find(|l| l.contains("incomplete:"))
+        .unwrap_or_else(|| panic!("{log}"));
+    assert!(
+        err.contains("were dropped") && err.contains("record.queue_capacity"),
+        "{err}"
+    );
+    // what reached the writer is a complete, readable file
+    assert!(!messages(&out).is_empty(), "{log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

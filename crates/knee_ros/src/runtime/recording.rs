@@ -57,14 +57,30 @@ impl Recording {
         }
     }
 
-    /// Close the file and log what it holds, with the drops per topic.
+    /// Close the file and log what it holds, with the drops per topic. A recording
+    /// that dropped messages is an error (the node's exit status says so), after the
+    /// file is complete with everything that reached it.
     pub fn close(self) -> Result<(), NodeError> {
         let stats = self.rec.close()?;
         if stats.dropped > 0 {
             self.log.warn(&stats.to_string());
-        } else {
-            self.log.info(&stats.to_string());
+            return Err(NodeError::Lib(knee_io::Error::Record {
+                path: stats
+                    .bag_dir
+                    .as_ref()
+                    .unwrap_or(&stats.file)
+                    .display()
+                    .to_string(),
+                message: format!(
+                    "incomplete: {} of {} messages were dropped because the writer's queue \
+                     (record.queue_capacity) was full; the file holds the rest; raise \
+                     record.queue_capacity or record fewer topics",
+                    stats.dropped,
+                    stats.messages + stats.dropped
+                ),
+            }));
         }
+        self.log.info(&stats.to_string());
         Ok(())
     }
 }
