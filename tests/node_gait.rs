@@ -540,3 +540,71 @@ fn a_node_recording_that_dropped_messages_fails_and_says_how_many() {
     assert!(!messages(&out).is_empty(), "{log}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `localhost_only: true` (the default): every UDP socket of the node is restricted to
+/// the loopback device, as `ss` (iproute2, sock_diag) sees them — the DDS stack binds
+/// 0.0.0.0, so the device binding is what keeps datagrams of other interfaces out.
+/// With `localhost_only: false` they are not (documented: a firewall or a namespace).
+#[test]
+fn localhost_only_restricts_every_udp_socket_to_the_loopback_device() {
+    if !netns::test_guard("localhost_only_restricts_every_udp_socket_to_the_loopback_device") {
+        return;
+    }
+    for (only, domain) in [(true, "68"), (false, "69")] {
+        let mut child = spawn_node(
+            domain,
+            &[
+                "--gait",
+                "bags/walking.mcap",
+                "--ros-args",
+                "-p",
+                &format!("localhost_only:={only}"),
+                "-p",
+                "contact.mesh_size:=0.001",
+            ],
+        );
+        let lines = stderr_lines(&mut child);
+        // the node is up once it has logged its start line
+        let mut log = Vec::new();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(90) {
+            match lines.recv_timeout(Duration::from_secs(1)) {
+                Ok(l) => {
+                    let up = l.contains("parameters declared");
+                    log.push(l);
+                    if up {
+                        break;
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(_) => break,
+            }
+        }
+        let ss = Command::new("ss")
+            .args(["-uanp"])
+            .output()
+            .expect("ss (iproute2)");
+        let text = String::from_utf8_lossy(&ss.stdout).into_owned();
+        let pid = format!("pid={},", child.id());
+        let mine: Vec<&str> = text.lines().filter(|l| l.contains(&pid)).collect();
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+        let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+        let log = format!("{}\n{rest}", log.join("\n"));
+        assert!(ok, "knee_sim node:\n{log}");
+        assert!(
+            mine.len() >= 4,
+            "the node's UDP sockets (discovery and traffic):\n{text}\n{log}"
+        );
+        for l in &mine {
+            assert_eq!(
+                l.contains("%lo:"),
+                only,
+                "localhost_only {only}: {l}\n{text}\n{log}"
+            );
+        }
+        if only {
+            assert!(log.contains("restricted to the loopback device"), "{log}");
+        }
+    }
+}

@@ -301,6 +301,15 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
     let spin = std::thread::spawn(move || {
         let _ = futures::executor::block_on(spinner.spin());
     });
+    if opts.localhost_only {
+        // as the node does: rustdds binds 0.0.0.0; its sockets exist by now
+        if let Err(e) = crate::netns::restrict_udp_sockets_to_loopback() {
+            eprintln!(
+                "warning: localhost_only: the DDS sockets could not be restricted to the \
+                 loopback device ({e}); keep others out with a firewall or a network namespace"
+            );
+        }
+    }
 
     let first = msgs[0].log_time as i64 + (opts.start_offset * 1e9) as i64;
     let last = msgs[msgs.len() - 1].log_time as i64;

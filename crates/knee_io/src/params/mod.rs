@@ -68,7 +68,8 @@ pub struct Params {
     pub pressure_rate: f64,
     /// Age of the newest input after which the node reports WARN and holds it [s]. Default 0.5.
     pub input_timeout: f64,
-    /// Restrict DDS to the loopback interface. Default true.
+    /// Restrict DDS to the loopback interface: loopback locators only, and every UDP
+    /// socket bound to the `lo` device (`SO_BINDTODEVICE`). Default true.
     pub localhost_only: bool,
     /// What the node does when the physics falls behind the clock. Default `fall_behind`.
     pub overrun_policy: OverrunPolicy,

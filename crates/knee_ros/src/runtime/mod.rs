@@ -510,6 +510,21 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     if let Some(n) = &net_note {
         log.warn(n);
     }
+    if params.localhost_only {
+        // rustdds binds to 0.0.0.0 whatever the allowed networks: restrict its sockets
+        // (all made by now: participant, discovery, readers, writers) to `lo`
+        match netns::restrict_udp_sockets_to_loopback() {
+            Ok(r) => log.info(&format!(
+                "localhost_only: {} UDP sockets restricted to the loopback device",
+                r.restricted + r.already
+            )),
+            Err(e) => log.warn(&format!(
+                "localhost_only: the DDS sockets could not be restricted to the loopback \
+                 device ({e}); they listen on every interface (the advertised locators are \
+                 127.0.0.1 only): keep others out with a firewall or a network namespace"
+            )),
+        }
+    }
     for w in physics.warnings() {
         log.warn(&w);
     }
