@@ -608,3 +608,87 @@ fn localhost_only_restricts_every_udp_socket_to_the_loopback_device() {
         }
     }
 }
+
+/// The real node's implant surfaces reach a late-joining subscriber (Cyclone DDS, as
+/// RViz subscribes: reliable, transient-local) for both bundled implants: two
+/// TRIANGLE_LIST markers of at most `DISPLAY_TRIANGLES` triangles each, in their frames.
+/// (The full GC6 meshes, 40 MB, never arrived.)
+#[test]
+fn the_real_implant_surfaces_reach_a_late_joining_subscriber() {
+    if !netns::test_guard("the_real_implant_surfaces_reach_a_late_joining_subscriber") {
+        return;
+    }
+    let Some(py) = support::python() else { return };
+    let max = knee_core::geometry::DISPLAY_TRIANGLES;
+    for (implant, domain) in [("builtin", "70"), ("gc6_dm", "72")] {
+        let mut child = spawn_node(
+            domain,
+            &[
+                "--gait",
+                "bags/walking.mcap",
+                "--ros-args",
+                "-p",
+                &format!("geometry.implant:={implant}"),
+                "-p",
+                "contact.mesh_size:=0.001",
+            ],
+        );
+        let lines = stderr_lines(&mut child);
+        let mut log = Vec::new();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(120) {
+            match lines.recv_timeout(Duration::from_secs(1)) {
+                Ok(l) => {
+                    let up = l.contains("parameters declared");
+                    log.push(l);
+                    if up {
+                        break;
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(_) => break,
+            }
+        }
+        // joins after the node published the surfaces (late, as RViz usually is)
+        std::thread::sleep(Duration::from_secs(2));
+        let o = Command::new(&py)
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/node_surfaces_peer.py"))
+            .args([domain, "30"])
+            .env(
+                "PYTHONPATH",
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python"),
+            )
+            .output()
+            .expect("run the Python peer");
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+        let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+        let log = format!("{}\n{rest}", log.join("\n"));
+        assert!(ok, "knee_sim node:\n{log}");
+        assert!(
+            o.status.success(),
+            "peer: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(
+            j["arrived_after_s"].as_f64().is_some(),
+            "{implant}: no surfaces within 30 s: {j}\n{log}"
+        );
+        let m = j["markers"].as_array().unwrap();
+        let frames: Vec<&str> = m.iter().map(|x| x["frame"].as_str().unwrap()).collect();
+        assert_eq!(frames, ["femur", "tibia"], "{implant}: {j}");
+        for x in m {
+            assert_eq!(x["type"], 11, "TRIANGLE_LIST: {j}");
+            let n = x["points"].as_u64().unwrap() as usize;
+            assert!(
+                n % 3 == 0 && n / 3 <= max && n / 3 >= max / 4,
+                "{implant}: {j}"
+            );
+        }
+        eprintln!(
+            "{implant}: surfaces arrived after {} s",
+            j["arrived_after_s"]
+        );
+    }
+}

@@ -621,6 +621,77 @@ impl Mesh {
     pub fn boundary_edge_count(&self) -> usize {
         self.edge_map().values().filter(|u| u.len() == 1).count()
     }
+
+    /// A coarser copy of at most `max_triangles` triangles, for display only (the
+    /// contact never uses it): vertex clustering on a cubic grid. Every vertex moves to
+    /// the mean of the vertices in its grid cell; a triangle whose corners fall into
+    /// fewer than three cells is dropped, a repeated one kept once; the winding is kept.
+    /// The cell starts at √(2·area/max_triangles) (the edge of a triangle of the target
+    /// size) and grows until the count fits. Vertices move by less than a cell's
+    /// diagonal; thin features narrower than a cell may close up.
+    pub fn simplified(&self, max_triangles: usize) -> Mesh {
+        if self.triangles.len() <= max_triangles {
+            return self.clone();
+        }
+        let Some(b) = self.bounds() else {
+            return self.clone();
+        };
+        let diag = (b.max - b.min).norm();
+        let mut cell = (2.0 * self.area() / max_triangles.max(1) as f64).sqrt();
+        loop {
+            let m = self.clustered(b.min, cell);
+            if m.triangles.len() <= max_triangles || cell > diag {
+                return m;
+            }
+            cell *= (m.triangles.len() as f64 / max_triangles as f64)
+                .sqrt()
+                .max(1.05);
+        }
+    }
+
+    /// [`Mesh::simplified`] with one cell size `cell` [m], grid origin `origin`.
+    fn clustered(&self, origin: Point3<f64>, cell: f64) -> Mesh {
+        let mut cluster_of_cell: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut sums: Vec<(Vector3<f64>, u32)> = Vec::new();
+        let mut cluster = vec![u32::MAX; self.vertices.len()];
+        for t in &self.triangles {
+            for &v in t {
+                let v = v as usize;
+                if cluster[v] != u32::MAX {
+                    continue;
+                }
+                let p = self.vertices[v];
+                let key = [0, 1, 2].map(|k| ((p[k] - origin[k]) / cell).floor() as i64);
+                let id = *cluster_of_cell.entry(key).or_insert_with(|| {
+                    sums.push((Vector3::zeros(), 0));
+                    (sums.len() - 1) as u32
+                });
+                cluster[v] = id;
+                sums[id as usize].0 += p.coords;
+                sums[id as usize].1 += 1;
+            }
+        }
+        let vertices = sums
+            .iter()
+            .map(|(s, n)| Point3::from(s / f64::from(*n)))
+            .collect();
+        let mut seen = std::collections::HashSet::new();
+        let triangles = self
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| cluster[v as usize]))
+            .filter(|[a, b, c]| a != b && b != c && a != c)
+            .filter(|t| {
+                let mut k = *t;
+                k.sort_unstable();
+                seen.insert(k)
+            })
+            .collect();
+        Mesh {
+            vertices,
+            triangles,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -834,5 +905,38 @@ mod tests {
             assert!(on_face, "{v:?} left the cube's faces");
         }
         assert!((fine.signed_volume() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn simplified_mesh_keeps_the_sphere_within_its_cell_and_its_winding() {
+        let r = 0.02;
+        let m = coarse_sphere(r, 5); // 8192 facets
+        let area = 4.0 * std::f64::consts::PI * r * r;
+        for max in [2000, 500] {
+            let s = m.simplified(max);
+            let n = s.triangles.len();
+            assert!(n <= max && n >= max / 3, "{n} triangles for at most {max}");
+            // the cell the loop ended with is at most about twice the starting one
+            let cell = 2.0 * (2.0 * m.area() / max as f64).sqrt();
+            for t in &s.triangles {
+                for &v in t {
+                    let d = (s.vertices[v as usize].coords.norm() - r).abs();
+                    assert!(d < cell, "vertex {d} m off the sphere, cell {cell}");
+                }
+            }
+            assert!(
+                (s.area() / area - 1.0).abs() < 0.1,
+                "area {}",
+                s.area() / area
+            );
+            let vol = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+            assert!(
+                (s.signed_volume() / vol - 1.0).abs() < 0.1,
+                "outward winding kept: volume {}",
+                s.signed_volume() / vol
+            );
+        }
+        // already small enough: unchanged
+        assert_eq!(m.simplified(10_000).triangles.len(), m.triangles.len());
     }
 }

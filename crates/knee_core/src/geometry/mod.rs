@@ -298,6 +298,12 @@ pub struct PartReport {
     pub warnings: Vec<String>,
 }
 
+/// Triangles per displayed surface at most (`/knee/surfaces`): 3,000 each keep the
+/// MarkerArray near 0.45 MB (72 bytes per triangle), which the node's DDS stack
+/// delivers to late joiners within seconds; the full meshes (600 k triangles for the
+/// refined GC6 femur, 40 MB) did not arrive at all.
+pub const DISPLAY_TRIANGLES: usize = 3_000;
+
 /// A rigid surface for display (the node's `visualization_msgs/MarkerArray`), as a
 /// triangle soup.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -379,11 +385,13 @@ impl Implant {
         })
     }
 
-    /// The two surfaces for display, as triangle soups: the femoral component in frame
+    /// The two surfaces for display, as triangle soups of at most
+    /// [`DISPLAY_TRIANGLES`] each ([`Mesh::simplified`]): the femoral component in frame
     /// `femur` (it moves with the femur pose), the insert in frame `tibia`.
     pub fn surfaces(&self) -> [Surface; 2] {
         let soup = |m: &Mesh| {
-            m.facets()
+            m.simplified(DISPLAY_TRIANGLES)
+                .facets()
                 .map(|f| f.map(|p| [p.x as f32, p.y as f32, p.z as f32]))
                 .collect::<Vec<_>>()
         };
