@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Drive a running knee_sim node from rclpy and watch the femur move.
+
+Publishes a walking-like flexion (0.3 + 0.2·sin(πt) rad) and an 800 N axial load at
+100 Hz, prints the femur pose and the contact-pressure cloud once a second, and halfway
+through raises the friction coefficient through the node's parameter service.
+
+    launch_scripts/netns.sh sh -c 'launch_scripts/run_node.sh & sleep 3;
+        .venv-ros/bin/python launch_scripts/rclpy_drive.py --seconds 10; kill %1'
+
+(Both in one loopback-only namespace, as every DDS peer here; on a machine where DDS may
+use the network, run them as usual.)
+
+`.venv-ros` comes from launch_scripts/setup_ros_venv.sh (rclpy on rmw_fastrtps_cpp from
+the PyPI wheels); a sourced ROS 2 install works the same. Use the node's ROS_DOMAIN_ID.
+"""
+
+import argparse
+import math
+import time
+
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import qos_profile_sensor_data
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="how long to drive")
+    ap.add_argument("--node", default="knee_sim", help="the node's name (for parameters)")
+    a = ap.parse_args()
+
+    rclpy.init()
+    node = rclpy.create_node("knee_sim_driver")
+    flex = node.create_publisher(Float64, "/knee/flexion_angle", 10)
+    load = node.create_publisher(WrenchStamped, "/knee/femur_load", 10)
+    last = {}
+    node.create_subscription(PoseStamped, "/knee/femur_pose",
+                             lambda m: last.__setitem__("pose", m), 10)
+    node.create_subscription(PointCloud2, "/knee/contact_pressure",
+                             lambda m: last.__setitem__("cloud", m), qos_profile_sensor_data)
+    params = AsyncParameterClient(node, a.node)
+
+    t0 = time.time()
+    nxt, shown, raised = t0, t0, False
+    while time.time() - t0 < a.seconds:
+        now = time.time()
+        if now >= nxt:
+            flex.publish(Float64(data=0.3 + 0.2 * math.sin(math.pi * (now - t0))))
+            w = WrenchStamped()
+            w.header.stamp = node.get_clock().now().to_msg()
+            w.header.frame_id = "tibia"       # loads are in the tibia frame, N and N·m
+            w.wrench.force.y = -800.0         # axial compression
+            load.publish(w)
+            nxt += 0.01
+        if now - shown >= 1.0 and "pose" in last:
+            p = last["pose"].pose.position
+            n = last["cloud"].width if "cloud" in last else 0
+            print(f"t = {now - t0:5.1f} s  femur origin ({p.x * 1e3:6.2f}, {p.y * 1e3:6.2f}, "
+                  f"{p.z * 1e3:6.2f}) mm  {n} nodes in contact")
+            shown = now
+        if not raised and now - t0 > a.seconds / 2 and params.services_are_ready():
+            params.set_parameters([Parameter("friction.mu_c", value=0.1)])
+            print("friction.mu_c := 0.1 requested")
+            raised = True
+        rclpy.spin_once(node, timeout_sec=0.002)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

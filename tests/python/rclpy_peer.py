@@ -1,0 +1,178 @@
+"""Real ROS 2 in the loop: an rclpy node on rmw_fastrtps_cpp (the ROS 2 default
+middleware, from the PyPI wheels) drives the real knee_sim node and reads it.
+
+    rclpy_peer.py SECONDS
+
+It publishes a gait (flexion 0.3 + 0.2·sin(πt) rad and a 800 N axial load, 100 Hz,
+reliable, stamped with its clock), subscribes to the node's outputs with their
+documented QoS, calls the node's parameter services (list, get, set accepted, set
+refused) and prints JSON with what it measured. Every check that fails is listed in
+"failures"; the exit status is 0 when there are none. Runs only inside a loopback-only
+network namespace (loopback_only.py).
+"""
+
+import json
+import math
+import statistics
+import sys
+import time
+
+import loopback_only  # noqa: F401  (first: refuses outside a loopback-only namespace)
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64
+from visualization_msgs.msg import MarkerArray
+
+seconds = float(sys.argv[1])
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+    return cond
+
+
+def stamp_s(h):
+    return h.stamp.sec + h.stamp.nanosec * 1e-9
+
+
+rclpy.init()
+node = rclpy.create_node("gait_peer")
+latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     history=HistoryPolicy.KEEP_LAST)
+w_flex = node.create_publisher(Float64, "/knee/flexion_angle", 10)
+w_load = node.create_publisher(WrenchStamped, "/knee/femur_load", 10)
+got = {k: [] for k in ("pose", "twist", "pressure", "friction", "diag", "surfaces")}
+
+
+def keep(key):
+    return lambda m: got[key].append((time.time(), m))
+
+
+node.create_subscription(PoseStamped, "/knee/femur_pose", keep("pose"), 100)
+node.create_subscription(TwistStamped, "/knee/femur_twist", keep("twist"), 100)
+node.create_subscription(PointCloud2, "/knee/contact_pressure", keep("pressure"),
+                         qos_profile_sensor_data)
+node.create_subscription(WrenchStamped, "/knee/friction", keep("friction"), 100)
+node.create_subscription(DiagnosticArray, "/diagnostics", keep("diag"), 10)
+node.create_subscription(MarkerArray, "/knee/surfaces", keep("surfaces"), latched)
+
+
+def flexion(t):
+    return 0.3 + 0.2 * math.sin(math.pi * t)
+
+
+t0 = time.time()
+nxt = t0
+sent = []  # (wall time, flexion) of every published sample
+while time.time() - t0 < seconds:
+    now = time.time()
+    if now >= nxt:
+        stamp = node.get_clock().now().to_msg()
+        phi = flexion(now - t0)
+        w_flex.publish(Float64(data=phi))
+        load = WrenchStamped()
+        load.header.stamp = stamp
+        load.header.frame_id = "tibia"
+        load.wrench.force.y = -800.0
+        w_load.publish(load)
+        sent.append((now, phi))
+        nxt = max(nxt + 0.01, now + 0.005)
+    rclpy.spin_once(node, timeout_sec=0.002)
+
+out = {"counts": {k: len(v) for k, v in got.items()}}
+
+# Poses: frame, unit quaternion, flexion as the rotation about z, rate, freshness.
+poses = [(w, m) for (w, m) in got["pose"] if w > t0 + 3.0]
+if check(len(poses) > 20, f"poses after 3 s: {len(poses)}"):
+    w, m = poses[-1]
+    check(m.header.frame_id == "tibia", f"pose frame {m.header.frame_id}")
+    q = m.pose.orientation
+    check(abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) < 1e-6, "unit quaternion")
+    span = poses[-1][0] - poses[0][0]
+    rate = (len(poses) - 1) / span if span > 0 else 0.0
+    out["pose_rate_hz"] = rate
+    check(rate > 100.0, f"pose rate {rate:.1f} Hz (publish_rate 200)")
+    ages = [w - stamp_s(m.header) for (w, m) in poses]
+    out["pose_age_p50_s"] = statistics.median(ages)
+    check(statistics.median(ages) < 0.5, f"pose age p50 {statistics.median(ages):.3f} s")
+    # flexion: rotation about z of the pose against the flexion sent at its stamp
+    errs = []
+    for w, m in poses[::10]:
+        q = m.pose.orientation
+        ang = 2.0 * math.atan2(q.z, q.w)
+        ts = stamp_s(m.header)
+        phi = flexion(ts - t0)
+        errs.append(abs(ang - phi))
+    out["flexion_error_rad_max"] = max(errs)
+    # the femur pose's flexion is the prescribed one up to ab/adduction and IE coupling
+    check(max(errs) < 0.05, f"pose flexion vs the published flexion: {max(errs):.4f} rad")
+    ys = [m.pose.position.y for _, m in poses]
+    out["femur_y_m"] = [min(ys), max(ys)]
+check(len(got["twist"]) > 20, f"twists {len(got['twist'])}")
+
+# The pressure cloud: fields, frame, positive pressures under an 800 N load.
+if check(got["pressure"], "no contact pressure cloud"):
+    pc = got["pressure"][-1][1]
+    names = [f.name for f in pc.fields]
+    check({"x", "y", "z", "pressure", "condyle"} <= set(names), f"cloud fields {names}")
+    check(pc.header.frame_id == "tibia", f"cloud frame {pc.header.frame_id}")
+    check(pc.width * pc.height > 10, f"cloud points {pc.width * pc.height}")
+    out["pressure_points"] = pc.width * pc.height
+if check(got["friction"], "no friction"):
+    f = got["friction"][-1][1]
+    check(f.header.frame_id == "tibia", f"friction frame {f.header.frame_id}")
+if check(got["surfaces"], "no implant surfaces (transient-local)"):
+    ma = got["surfaces"][-1][1]
+    check([m.type for m in ma.markers] == [11, 11], "surfaces are two TRIANGLE_LISTs")
+    out["surface_points"] = [len(m.points) for m in ma.markers]
+if check(got["diag"], "no diagnostics"):
+    names = {s.name for _, d in got["diag"] for s in d.status}
+    check({"knee_sim: real-time", "knee_sim: inputs", "knee_sim: state"} <= names,
+          f"diagnostics {names}")
+
+# Parameters through rclpy's own client.
+client = AsyncParameterClient(node, "knee_sim")
+if check(client.wait_for_services(timeout_sec=10.0), "parameter services not found"):
+    def done(fut, what, timeout=5.0):
+        t = time.time()
+        while not fut.done() and time.time() - t < timeout:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        if not check(fut.done(), f"{what}: no reply within {timeout} s"):
+            return None
+        out.setdefault("param_reply_s", {})[what] = time.time() - t
+        return fut.result()
+
+    r = done(client.list_parameters([], 0), "list")
+    if r is not None:
+        out["parameters"] = len(r.result.names)
+        check("friction.mu_c" in r.result.names, "friction.mu_c not listed")
+    r = done(client.get_parameters(["friction.mu_c", "publish_rate"]), "get")
+    if r is not None and check(len(r.values) == 2, "get: two values"):
+        check(r.values[1].double_value == 200.0, f"publish_rate {r.values[1]}")
+    r = done(client.set_parameters([Parameter("friction.mu_c", value=0.08)]), "set")
+    if r is not None:
+        check(r.results[0].successful, f"set friction.mu_c: {r.results[0].reason}")
+    r = done(client.get_parameters(["friction.mu_c"]), "get after set")
+    if r is not None:
+        check(abs(r.values[0].double_value - 0.08) < 1e-12, f"mu_c after set {r.values[0]}")
+    r = done(client.set_parameters([Parameter("friction.mu_c", value=-1.0)]), "set refused")
+    if r is not None:
+        res = r.results[0]
+        check(not res.successful and "friction.mu_c" in res.reason,
+              f"a negative mu_c must be refused with the key named: {res.reason!r}")
+
+out["failures"] = failures
+print(json.dumps(out))
+node.destroy_node()
+rclpy.shutdown()
+sys.exit(1 if failures else 0)
