@@ -21,7 +21,11 @@
 //! overruns (increments that took longer than the time they simulated). Opens DDS
 //! participants: run inside the namespace:
 //!
-//!     launch_scripts/netns.sh cargo bench --bench node_latency [-- mock|sim]
+//!     launch_scripts/netns.sh cargo bench --bench node_latency [-- mock|sim|rclpy]
+//!
+//! `rclpy` runs the real physics against a real rclpy process (rmw_fastrtps_cpp, from
+//! `launch_scripts/setup_ros_venv.sh`) that publishes the inputs and subscribes to
+//! every output it has message types for (`benches/rclpy_latency_peer.py`).
 //!
 //! `NODE_BENCH_SECONDS` sets the length of each run (default 8 s), `NODE_BENCH_MESH`
 //! the contact mesh size of `sim` in metres (default 0.0004).
@@ -70,7 +74,7 @@ fn main() {
         .unwrap_or(8.0);
     let wanted: Vec<String> = std::env::args()
         .skip(1)
-        .filter(|a| a == "mock" || a == "sim")
+        .filter(|a| a == "mock" || a == "sim" || a == "rclpy")
         .collect();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
@@ -83,6 +87,81 @@ fn main() {
         }
         run(kind, 70 + k as u16, secs);
     }
+    if wanted.is_empty() || wanted.iter().any(|w| w == "rclpy") {
+        run_rclpy(73, secs);
+    }
+}
+
+/// The `rclpy` variant: the node with the real physics on CPU 0, a real rclpy process
+/// (rmw_fastrtps_cpp, `.venv-ros`, or `$KNEE_SIM_ROS_PYTHON`) on CPU 1 publishing the
+/// inputs and subscribed to every output it has types for
+/// (`benches/rclpy_latency_peer.py`).
+fn run_rclpy(domain: u16, secs: f64) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let py = std::env::var_os("KNEE_SIM_ROS_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join(".venv-ros/bin/python"));
+    if !py.exists() {
+        println!(
+            "[rclpy] not run: no rclpy interpreter at {} (launch_scripts/setup_ros_venv.sh)",
+            py.display()
+        );
+        return;
+    }
+    let mut params = knee_io::Params::default();
+    if let Some(h) = std::env::var("NODE_BENCH_MESH")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        params.sim.contact.mesh_size = h;
+    }
+    let mesh_mm = params.sim.contact.mesh_size * 1e3;
+    let physics: Box<dyn NodePhysics> =
+        Box::new(DriverPhysics::new(&params.sim, None).expect("default model"));
+    let mut cfg = NodeConfig::new(params);
+    cfg.domain_id = domain;
+    cfg.stdout_logs = false;
+    let stop = cfg.stop.clone();
+    let pinned = pin_to_cpu(0);
+    let node = std::thread::spawn(move || knee_ros::run(cfg, physics));
+    // the peer process inherits the spawning thread's CPU
+    let peer_cpu = pinned && pin_to_cpu(1);
+    std::thread::sleep(Duration::from_millis(500));
+    let out = std::process::Command::new(&py)
+        .arg(root.join("benches/rclpy_latency_peer.py"))
+        .arg(format!("{secs}"))
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .expect("run the rclpy peer");
+    stop.store(true, Ordering::SeqCst);
+    let summary = node.join().unwrap().expect("node");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let Ok(j) = serde_json::from_str::<serde_json::Value>(text.trim()) else {
+        println!(
+            "[rclpy] the peer failed: {text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        return;
+    };
+    println!(
+        "[rclpy] real physics, B2, ligaments, h = {mesh_mm} mm; rclpy (rmw_fastrtps_cpp) subscribed to every output; node on CPU 0{}",
+        if peer_cpu { ", peer on CPU 1" } else { " (pinning failed)" }
+    );
+    println!(
+        "  input -> first pose computed with it: p50 {:.2} ms, p99 {:.2} ms ({} samples, stalls not separated)",
+        j["p50_ms"].as_f64().unwrap_or(f64::NAN),
+        j["p99_ms"].as_f64().unwrap_or(f64::NAN),
+        j["samples"]
+    );
+    println!(
+        "  real-time factor {:.4} over the run ({:.2} s simulated in {:.2} s); physics compute capacity {:.2}x real time; poses {:.1} Hz at the peer; received {}",
+        summary.simulated / summary.wall_time,
+        summary.simulated,
+        summary.wall_time,
+        summary.simulated / summary.compute_time.max(1e-12),
+        j["pose_rate_hz"].as_f64().unwrap_or(f64::NAN),
+        j["counts"]
+    );
 }
 
 fn run(kind: &str, domain: u16, secs: f64) {
