@@ -565,21 +565,7 @@ fn localhost_only_restricts_every_udp_socket_to_the_loopback_device() {
         );
         let lines = stderr_lines(&mut child);
         // the node is up once it has logged its start line
-        let mut log = Vec::new();
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(90) {
-            match lines.recv_timeout(Duration::from_secs(1)) {
-                Ok(l) => {
-                    let up = l.contains("parameters declared");
-                    log.push(l);
-                    if up {
-                        break;
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-                Err(_) => break,
-            }
-        }
+        let log = lines_until(&lines, "parameters declared", Duration::from_secs(90));
         let ss = Command::new("ss")
             .args(["-uanp"])
             .output()
@@ -634,21 +620,8 @@ fn the_real_implant_surfaces_reach_a_late_joining_subscriber() {
             ],
         );
         let lines = stderr_lines(&mut child);
-        let mut log = Vec::new();
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(120) {
-            match lines.recv_timeout(Duration::from_secs(1)) {
-                Ok(l) => {
-                    let up = l.contains("parameters declared");
-                    log.push(l);
-                    if up {
-                        break;
-                    }
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-                Err(_) => break,
-            }
-        }
+        // the node is up once it has logged its start line
+        let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
         // joins after the node published the surfaces (late, as RViz usually is)
         std::thread::sleep(Duration::from_secs(2));
         let o = Command::new(&py)

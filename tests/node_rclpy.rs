@@ -12,11 +12,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod support;
 use knee_ros::netns;
-use support::node::{finish, stderr_lines};
+use support::node::{finish, lines_until, stderr_lines};
 
 fn ros_python() -> Option<PathBuf> {
     let py = std::env::var_os("KNEE_SIM_ROS_PYTHON")
@@ -55,21 +55,8 @@ fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
         .spawn()
         .expect("spawn knee_sim node");
     let lines = stderr_lines(&mut child);
-    let mut log = Vec::new();
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(120) {
-        match lines.recv_timeout(Duration::from_secs(1)) {
-            Ok(l) => {
-                let up = l.contains("parameters declared");
-                log.push(l);
-                if up {
-                    break;
-                }
-            }
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-            Err(_) => break,
-        }
-    }
+    // the node is up once it has logged its start line
+    let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python");
     let o = Command::new(&py)
         .arg(dir.join("rclpy_peer.py"))

@@ -133,6 +133,32 @@ pub fn stderr_lines(child: &mut std::process::Child) -> std::sync::mpsc::Receive
     rx
 }
 
+/// Read `lines` until one contains `needle`, the child's stderr ends or `timeout`
+/// passes: every line read (the last one holds `needle` when it came).
+pub fn lines_until(
+    lines: &std::sync::mpsc::Receiver<String>,
+    needle: &str,
+    timeout: Duration,
+) -> Vec<String> {
+    use std::sync::mpsc::RecvTimeoutError;
+    let mut log = Vec::new();
+    let start = std::time::Instant::now();
+    while start.elapsed() < timeout {
+        match lines.recv_timeout(Duration::from_secs(1)) {
+            Ok(l) => {
+                let found = l.contains(needle);
+                log.push(l);
+                if found {
+                    break;
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    log
+}
+
 /// Wait until the child exits (killed after `deadline`): whether it succeeded, and
 /// every line of its stderr up to the end.
 pub fn finish(
