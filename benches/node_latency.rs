@@ -108,13 +108,7 @@ fn run_rclpy(domain: u16, secs: f64) {
         );
         return;
     }
-    let mut params = knee_io::Params::default();
-    if let Some(h) = std::env::var("NODE_BENCH_MESH")
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
-    {
-        params.sim.contact.mesh_size = h;
-    }
+    let params = bench_params();
     let mesh_mm = params.sim.contact.mesh_size * 1e3;
     let physics: Box<dyn NodePhysics> =
         Box::new(DriverPhysics::new(&params.sim, None).expect("default model"));
@@ -165,13 +159,7 @@ fn run_rclpy(domain: u16, secs: f64) {
 }
 
 fn run(kind: &str, domain: u16, secs: f64) {
-    let mut params = knee_io::Params::default();
-    if let Some(h) = std::env::var("NODE_BENCH_MESH")
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
-    {
-        params.sim.contact.mesh_size = h;
-    }
+    let params = bench_params();
     let mesh_mm = params.sim.contact.mesh_size * 1e3;
     let gait = Gait::builtin(&params.sim.gait).expect("built-in gait");
     let physics: Box<dyn NodePhysics> = match kind {
@@ -379,6 +367,18 @@ fn run(kind: &str, domain: u16, secs: f64) {
         (summary.physics.steps.accepted + summary.physics.steps.rejected) as f64
             / summary.simulated.max(1e-9)
     );
+}
+
+/// The default parameters, with `NODE_BENCH_MESH` [m] as the contact mesh size if set.
+fn bench_params() -> knee_io::Params {
+    let mut params = knee_io::Params::default();
+    if let Some(h) = std::env::var("NODE_BENCH_MESH")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        params.sim.contact.mesh_size = h;
+    }
+    params
 }
 
 /// Pin the calling thread (and the threads it spawns from now on) to one CPU.
