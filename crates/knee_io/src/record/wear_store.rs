@@ -92,7 +92,12 @@ pub const WEAR_FORMAT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"KSWEAR\x00\x02";
 /// q = 2^-QUANTUM_BITS × the column's largest |value|.
 const QUANTUM_BITS: i32 = 20;
-const ZSTD_LEVEL: i32 = 19;
+/// zstd level of the grid (once per recording: level 19 makes it 294 kB instead of
+/// 341 kB at level 3, for about 0.2 s).
+const ZSTD_LEVEL_GRID: i32 = 19;
+/// zstd level of the cycles: their varints compress to the same size at level 3 as at
+/// level 19 (86.5 kB at 0.4 mm), in 0.5 ms instead of 37 ms per cycle.
+const ZSTD_LEVEL_CYCLE: i32 = 3;
 /// The accumulator columns, in storage order.
 pub const WEAR_COLUMNS: [&str; 7] = [
     "sliding_m",
@@ -307,8 +312,8 @@ fn frame(header: &impl Serialize, payload: &[u8]) -> Vec<u8> {
     raw
 }
 
-fn compress(raw: &[u8], what: &str) -> Result<Vec<u8>> {
-    zstd::bulk::compress(raw, ZSTD_LEVEL).map_err(|e| Error::Record {
+fn compress(raw: &[u8], level: i32, what: &str) -> Result<Vec<u8>> {
+    zstd::bulk::compress(raw, level).map_err(|e| Error::Record {
         path: what.to_string(),
         message: format!("cannot compress: {e}"),
     })
@@ -398,7 +403,7 @@ pub fn encode_wear_grid(nodes: &[WearNode]) -> Result<(Vec<u8>, WearGrid)> {
         crc32: crc32fast::hash(&raw),
         predictor: Predictor::for_nodes(nodes),
     };
-    Ok((compress(&raw, WEAR_GRID_ATTACHMENT)?, grid))
+    Ok((compress(&raw, ZSTD_LEVEL_GRID, WEAR_GRID_ATTACHMENT)?, grid))
 }
 
 /// Decode a grid attachment body; `what` names it in errors.
@@ -547,7 +552,7 @@ pub fn encode_wear_cycle(
         },
         &payload,
     );
-    compress(&raw, &name)
+    compress(&raw, ZSTD_LEVEL_CYCLE, &name)
 }
 
 /// Decode a cycle attachment body (version 2) against the recording's `grid`; `what`
