@@ -8,8 +8,9 @@ through raises the friction coefficient through the node's parameter service.
     launch_scripts/netns.sh sh -c 'launch_scripts/run_node.sh & sleep 3;
         .venv-ros/bin/python launch_scripts/rclpy_drive.py --seconds 10; kill %1'
 
-(Both in one loopback-only namespace, as every DDS peer here; on a machine where DDS may
-use the network, run them as usual.)
+(Both in one loopback-only namespace, as every DDS peer here.) The script checks that
+before it opens a participant and refuses otherwise; on a machine where DDS may use the
+network, pass --allow-network.
 
 `.venv-ros` comes from launch_scripts/setup_ros_venv.sh (rclpy on rmw_fastrtps_cpp from
 the PyPI wheels); a sourced ROS 2 install works the same. Use the node's ROS_DOMAIN_ID.
@@ -29,11 +30,26 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 
 
+def other_interfaces():
+    """The network interfaces of this process's namespace other than lo
+    (/proc/self/net/dev shows the calling process's namespace)."""
+    with open("/proc/self/net/dev") as f:
+        names = [l.split(":", 1)[0].strip() for l in f.read().splitlines()[2:] if ":" in l]
+    return [n for n in names if n != "lo"]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="how long to drive")
     ap.add_argument("--node", default="knee_sim", help="the node's name (for parameters)")
+    ap.add_argument("--allow-network", action="store_true",
+                    help="open the DDS participant even where interfaces other than lo exist")
     a = ap.parse_args()
+    others = other_interfaces()
+    if others and not a.allow_network:
+        raise SystemExit(
+            f"refusing to open a DDS participant: interfaces other than loopback are present "
+            f"({', '.join(others)}); run inside launch_scripts/netns.sh, or pass --allow-network")
 
     rclpy.init()
     node = rclpy.create_node("knee_sim_driver")
