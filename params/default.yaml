@@ -92,6 +92,7 @@ knee_sim:
         sagittal_radius: 0.058           # m, Sagittal radius of each dish
       implant: builtin                   # builtin | gc6_dm (the bundled 6th Grand Challenge implant, frame and side handled)
       insert_stl: ""                     # path, tibial insert STL; empty = the implant `implant` names
+      insert_wear_map: ""                # path, depth map of a worn insert (CSV x_m,z_m,depth_m, from `knee_sim evolve`); empty = as made
       knot_spacing: 0.001                # m, Knot spacing of the B-spline fitted to the insert's bearing surface
       mesh_tolerance: 1e-6               # m, Chordal tolerance of the built-in implant's meshes
       smoothing_iterations: 0            # Laplacian smoothing passes over both surfaces (paper §5.3); 0 = off

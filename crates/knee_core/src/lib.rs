@@ -25,6 +25,7 @@
 //! | [`gait`] | gait inputs: built-in profile, CSV, OpenSim `.sto`, C² flexion curves |
 //! | [`sim`] | model / state / data, the staged pipeline, the [`sim::Driver`] of every run |
 //! | [`wear`], [`creep`] | Archard methods i–iii with cross-shear; Lee–Pienkowski creep |
+//! | [`evolve`] | wear-driven geometry update: wear and creep taken off the insert interval by interval |
 //! | [`analysis`] | FFT spectra, phase portraits |
 //!
 //! Conventions (docs/conventions.md §1): global frame XYZ fixed to the tibial insert (X anterior,
@@ -38,6 +39,7 @@ pub mod contact;
 pub mod creep;
 pub mod dynamics;
 pub mod error;
+pub mod evolve;
 pub mod friction;
 pub mod gait;
 pub mod geometry;

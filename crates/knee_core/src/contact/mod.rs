@@ -500,6 +500,8 @@ pub struct ContactModel {
     grid: BearingGrid,
     soa: simd::Soa,
     stiffness: Vec<f64>,
+    /// Λ of the foundation [Pa] (K = Λ/Ξ).
+    lambda: f64,
     surface: Box<dyn FemurSurface>,
     maps: Option<CondyleMaps>,
     tau: f64,
@@ -549,7 +551,46 @@ impl ContactModel {
         side: KneeSide,
     ) -> Result<ContactModel> {
         let implant = Implant::new(geometry, side)?;
-        Self::from_implant(&implant, contact, geometry.knot_spacing)
+        let mut m = Self::from_implant(&implant, contact, geometry.knot_spacing)?;
+        if !geometry.insert_wear_map.is_empty() {
+            let path = std::path::Path::new(&geometry.insert_wear_map);
+            let map = crate::geometry::DepthMap::read(path).map_err(|e| match e {
+                Error::Io { source, .. } => Error::param(
+                    "geometry.insert_wear_map",
+                    format!("cannot read {}: {source}", geometry.insert_wear_map),
+                ),
+                other => other,
+            })?;
+            let depth = map.at_nodes(&m.grid);
+            m.wear_insert(&depth).map_err(|e| match e {
+                Error::Geometry { message, .. } => Error::Geometry {
+                    path: geometry.insert_wear_map.clone(),
+                    message,
+                },
+                other => other,
+            })?;
+        }
+        Ok(m)
+    }
+
+    /// Remove `depth[i]` [m] (grid order) from the insert's bearing surface at node `i`
+    /// ([`BearingGrid::worn`]): node heights, normals, areas, thicknesses and
+    /// stiffnesses K = Λ/Ξ follow, and the rest pose is found again on the worn surface.
+    /// Applied to the grid as it is (call it once on a fresh model with the cumulative
+    /// depth).
+    pub fn wear_insert(&mut self, depth: &[f64]) -> Result<()> {
+        let grid = self.grid.worn(depth)?;
+        let lambda = self.lambda;
+        self.stiffness = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
+        self.soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
+        if self.blocks.is_some() {
+            self.blocks = Some(make_blocks(&grid));
+        }
+        self.grid = grid;
+        if let Some(rest) = self.find_rest_state() {
+            self.rest = rest;
+        }
+        Ok(())
     }
 
     /// Build from an implant.
@@ -667,6 +708,7 @@ impl ContactModel {
             Simd::Scalar => simd::Kernel::Scalar,
         };
         Ok(ContactModel {
+            lambda,
             rest: FemurState::at_rest(Vector3::zeros(), Vector3::zeros()),
             warnings: Vec::new(),
             grid,

@@ -311,3 +311,94 @@ impl BearingGrid {
         }
     }
 }
+
+impl BearingGrid {
+    /// The grid of an insert worn (and crept) by `depth[i]` [m] at node `i` (grid order,
+    /// ≥ 0), measured along the bearing surface's normal: what the contact sees after
+    /// that much of the bearing surface has been removed (wear-driven geometry update,
+    /// docs/wear_evolution.md).
+    ///
+    /// Nodes stay on their grid columns (X, Z) and drop by the height the removal takes
+    /// there, `ΔY = d/n_Y` (a layer of normal thickness d on a surface of upward normal
+    /// n); the thickness the foundation uses drops by the same amount, `Ξ' = Ξ − ΔY`. The
+    /// worn surface's slopes come from the worn heights by central differences between
+    /// grid neighbours of the same compartment (one-sided at its edge),
+    /// `Y'_X = Y_X − ∂ΔY/∂X` with `Y_X = −n_X/n_Y` the node's original slope, and give the
+    /// new normal `(−Y'_X, 1, −Y'_Z)/g'` and area `h²·g'`, `g' = √(1 + Y'_X² + Y'_Z²)`.
+    /// A zero depth everywhere gives the grid unchanged.
+    ///
+    /// Errors: a depth list of the wrong length, a negative or non-finite depth, or a
+    /// node worn through (Ξ' ≤ 0).
+    pub fn worn(&self, depth: &[f64]) -> Result<BearingGrid> {
+        if depth.len() != self.nodes.len() {
+            return Err(geo(format!(
+                "the wear depth map has {} values for {} grid nodes",
+                depth.len(),
+                self.nodes.len()
+            )));
+        }
+        if let Some((i, d)) = depth
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.is_finite() && **d >= 0.0))
+        {
+            let n = &self.nodes[i];
+            return Err(geo(format!(
+                "the wear depth at X = {:.4} m, Z = {:.4} m is {d}; depths must be finite and ≥ 0",
+                n.position.x, n.position.z
+            )));
+        }
+        let drop: Vec<f64> = self
+            .nodes
+            .iter()
+            .zip(depth)
+            .map(|(n, d)| d / n.normal.y)
+            .collect();
+        let index: std::collections::HashMap<((i32, i32), Condyle), usize> = self
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, n)| ((n.ij, n.condyle), k))
+            .collect();
+        let h = self.spacing;
+        // ∂ΔY along one grid axis at node k: central, one-sided at an edge, 0 if alone
+        let slope = |k: usize, di: i32, dj: i32| -> f64 {
+            let n = &self.nodes[k];
+            let at = |s: i32| index.get(&((n.ij.0 + s * di, n.ij.1 + s * dj), n.condyle));
+            match (at(1), at(-1)) {
+                (Some(&a), Some(&b)) => (drop[a] - drop[b]) / (2.0 * h),
+                (Some(&a), None) => (drop[a] - drop[k]) / h,
+                (None, Some(&b)) => (drop[k] - drop[b]) / h,
+                (None, None) => 0.0,
+            }
+        };
+        let mut nodes = self.nodes.clone();
+        for (k, node) in nodes.iter_mut().enumerate() {
+            if drop[k] == 0.0 && slope(k, 1, 0) == 0.0 && slope(k, 0, 1) == 0.0 {
+                continue;
+            }
+            let thickness = node.thickness - drop[k];
+            if thickness.is_nan() || thickness <= 0.0 {
+                return Err(geo(format!(
+                    "the insert is worn through at X = {:.4} m, Z = {:.4} m: {:.3} mm removed from {:.3} mm",
+                    node.position.x,
+                    node.position.z,
+                    drop[k] * 1e3,
+                    node.thickness * 1e3
+                )));
+            }
+            let n0 = node.normal;
+            let yx = -n0.x / n0.y - slope(k, 1, 0);
+            let yz = -n0.z / n0.y - slope(k, 0, 1);
+            let g = (1.0 + yx * yx + yz * yz).sqrt();
+            node.position.y -= drop[k];
+            node.thickness = thickness;
+            node.normal = Vector3::new(-yx, 1.0, -yz) / g;
+            node.area = h * h * g;
+        }
+        Ok(BearingGrid {
+            nodes,
+            ..self.clone()
+        })
+    }
+}

@@ -59,6 +59,7 @@
 pub mod bearing;
 pub mod bspline;
 pub mod builtin;
+pub mod depth_map;
 pub mod mesh;
 pub mod stl;
 
@@ -74,6 +75,7 @@ use crate::params::{check, Section};
 
 pub use bearing::{BearingGrid, BearingNode, BearingOptions};
 pub use builtin::{FemurDims, InsertDims};
+pub use depth_map::DepthMap;
 pub use mesh::{Bounds, Mesh, OrientReport, Outward};
 
 /// Units of the numbers in an STL file.
@@ -147,6 +149,11 @@ pub struct GeometryParams {
     /// Tibial insert STL (global frame, base on Y = 0); empty = the built-in implant.
     /// Default "".
     pub insert_stl: String,
+    /// Depth map of a worn insert (CSV `x_m,z_m,depth_m`, [`DepthMap`]; written by
+    /// `knee_sim evolve`): the depth [m] removed from the bearing surface at each grid
+    /// node, applied to the insert's node grid ([`BearingGrid::worn`]). Empty = the
+    /// insert as made. Default "".
+    pub insert_wear_map: String,
     /// Units of the STL files, `m` or `mm`. Default `m`.
     pub stl_units: StlUnits,
     /// Axis mapping of the STL files: `as_is`, `rotate_y_180`, `mirror_x`. Default `as_is`.
@@ -184,6 +191,7 @@ impl Default for GeometryParams {
             implant: ImplantKind::Builtin,
             femur_stl: String::new(),
             insert_stl: String::new(),
+            insert_wear_map: String::new(),
             stl_units: StlUnits::Metres,
             stl_frame: StlFrame::AsIs,
             smoothing_iterations: 0,
