@@ -263,3 +263,95 @@ fn a_depth_map_file_round_trips_and_resamples_a_linear_field_exactly() {
     assert!(e.contains("line 2") && e.contains("negative"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+mod support;
+
+fn csv_rows(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+/// `knee_sim evolve` on the knee (coarse mesh, short cycles): the files, the first
+/// interval equal to the as-made cycle × N, the depth maps loadable by `simulate`.
+#[test]
+fn evolve_on_the_knee_writes_its_report_and_loadable_depth_maps() {
+    let dir = support::scratch("evolve", "knee");
+    let out = dir.join("ev");
+    let (code, stdout, stderr) = support::knee_sim_status(&[
+        "evolve",
+        "--updates",
+        "2",
+        "--max-cycles",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "-p",
+        "contact.mesh_size:=0.0008",
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stderr.contains("update 2/2"), "{stderr}");
+    for f in [
+        "report.md",
+        "updates.csv",
+        "volume_vs_cycles.png",
+        "maps/depth_01.png",
+        "maps/depth_02.png",
+        "insert_depth_01.csv",
+        "insert_depth_02.csv",
+    ] {
+        let p = out.join(f);
+        assert!(p.is_file() && p.metadata().unwrap().len() > 100, "{f}");
+    }
+    let (h, rows) = csv_rows(&out.join("updates.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let val = |r: usize, name: &str| rows[r][col(name)].parse::<f64>().unwrap();
+    assert_eq!(rows.len(), 3);
+    // the first interval is the as-made cycle's wear × N₁
+    let rate0 = val(0, "rate_i_m3_per_cycle");
+    assert!(rate0 > 0.0);
+    assert!((val(1, "worn_volume_m3") / (rate0 * 2.5e6) - 1.0).abs() < 1e-9);
+    assert!((val(2, "linear_volume_m3") / (rate0 * 5e6) - 1.0).abs() < 1e-9);
+    // the second: row 1's own rate × ΔN on top
+    let v2 = val(1, "worn_volume_m3") + val(1, "rate_i_m3_per_cycle") * 2.5e6;
+    assert!((val(2, "worn_volume_m3") / v2 - 1.0).abs() < 1e-9);
+    // depth only grows, and the largest depth of the map file is the row's
+    assert!(val(2, "depth_max_m") >= val(1, "depth_max_m"));
+    let map = DepthMap::read(&out.join("insert_depth_01.csv")).unwrap();
+    let max = map.points.iter().map(|p| p[2]).fold(0.0, f64::max);
+    assert!((max / val(1, "depth_max_m") - 1.0).abs() < 1e-12);
+    // the worn insert loads in simulate
+    let map_arg = format!(
+        "geometry.insert_wear_map:={}",
+        out.join("insert_depth_02.csv").display()
+    );
+    let (code, _, stderr) = support::knee_sim_status(&[
+        "simulate",
+        "--cycles",
+        "1",
+        "-p",
+        "contact.mesh_size:=0.0008",
+        "-p",
+        &map_arg,
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    // bad input: exit 2 with the key
+    let (code, _, stderr) =
+        support::knee_sim_status(&["evolve", "--updates", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--updates"), "{stderr}");
+    let (code, _, stderr) = support::knee_sim_status(&[
+        "simulate",
+        "--cycles",
+        "1",
+        "-p",
+        "geometry.insert_wear_map:=/nonexistent/depth.csv",
+    ]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("geometry.insert_wear_map"), "{stderr}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -665,3 +665,87 @@ fn the_real_implant_surfaces_reach_a_late_joining_subscriber() {
         );
     }
 }
+
+/// The node on an evolved insert (`geometry.insert_wear_map`, issue 17): a depth map
+/// taking 0.25 mm off the whole bearing surface; every contact point it publishes on
+/// `/knee/contact_pressure` stands on the worn surface, the insert's own grid node lowered
+/// by d/n_Y (n the node's normal), as the library's worn grid predicts.
+#[test]
+fn the_node_loads_an_evolved_insert_and_publishes_its_pressures() {
+    if !netns::test_guard("the_node_loads_an_evolved_insert_and_publishes_its_pressures") {
+        return;
+    }
+    use knee_core::contact::ContactModel;
+    use knee_core::geometry::DepthMap;
+    use knee_io::msgs::sensor_msgs::PointCloud2;
+    let dir = support::scratch("node", "evolved");
+    let params = knee_io::Params::default();
+    let sim = &params.sim;
+    let pristine = ContactModel::new(&sim.contact, &sim.geometry, sim.body.side).unwrap();
+    let grid = pristine.grid();
+    let depth = 2.5e-4;
+    let map = DepthMap::from_grid(grid, &vec![depth; grid.nodes.len()]);
+    let map_path = dir.join("insert_depth.csv");
+    map.write(&map_path, &[]).unwrap();
+    let out = dir.join("run.mcap");
+    let map_arg = format!("geometry.insert_wear_map:={}", map_path.display());
+    let child = spawn_node(
+        "67",
+        &[
+            "--gait",
+            "bags/walking.mcap",
+            "--record",
+            out.to_str().unwrap(),
+            "--duration",
+            "1.5",
+            "-p",
+            &map_arg,
+        ],
+    );
+    let mut child = child;
+    let lines = stderr_lines(&mut child);
+    let (ok, log) = finish(child, lines, Duration::from_secs(120));
+    assert!(ok, "knee_sim node failed:\n{log}");
+    let by_column: std::collections::HashMap<(i64, i64), (f64, f64)> = grid
+        .nodes
+        .iter()
+        .map(|n| {
+            let key = (
+                (n.position.x * 1e7).round() as i64,
+                (n.position.z * 1e7).round() as i64,
+            );
+            (key, (n.position.y, n.normal.y))
+        })
+        .collect();
+    let mut checked = 0;
+    for m in messages(&out)
+        .iter()
+        .filter(|m| m.topic() == "/knee/contact_pressure")
+    {
+        let cloud: PointCloud2 = m.decode().unwrap();
+        let xs = cloud.field_values("x").unwrap();
+        let ys = cloud.field_values("y").unwrap();
+        let zs = cloud.field_values("z").unwrap();
+        let ps = cloud.field_values("pressure").unwrap();
+        for i in 0..xs.len() {
+            assert!(ps[i] > 0.0);
+            // the cloud carries f32 coordinates: match the column to 0.1 µm
+            let key = ((xs[i] * 1e7).round() as i64, (zs[i] * 1e7).round() as i64);
+            let Some(&(y0, ny)) = by_column.get(&key) else {
+                panic!("({}, {}) is no grid column of the insert", xs[i], zs[i]);
+            };
+            let expect = y0 - depth / ny;
+            assert!(
+                (ys[i] - expect).abs() < 1e-6,
+                "contact at Y = {} m, worn surface {expect} m (as made {y0} m)",
+                ys[i]
+            );
+            checked += 1;
+        }
+    }
+    assert!(
+        checked > 100,
+        "only {checked} contact points recorded\n{log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

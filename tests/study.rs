@@ -226,6 +226,7 @@ impl CaseRunner for AnalyticDouble {
             probes,
             wear_nodes: nodes,
             damage,
+            accumulators: Vec::new(),
             trajectory,
             acceleration,
             sim_time_s: t0 + CYCLE,

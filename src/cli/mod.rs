@@ -1,6 +1,7 @@
 //! Command definitions (clap derive). Each command lives in its own file and only
 //! turns arguments into library calls.
 
+mod evolve;
 mod friction;
 mod gait;
 mod gait_source;
@@ -85,6 +86,8 @@ pub enum Command {
     Wear(wear::WearArgs),
     /// Run one of the paper's studies as a parameter sweep and write a report.
     Study(study::StudyArgs),
+    /// Wear that reshapes the insert: run, remove the interval's wear and creep, repeat.
+    Evolve(evolve::EvolveArgs),
     /// Write gait bags: the built-in level-walking profile, or one converted from CSV/.sto.
     Gait(gait::GaitArgs),
     /// Write the built-in implant's STLs and report the tibial grid for a mesh size.
@@ -105,6 +108,7 @@ impl Command {
             Command::Replay(a) => a.run(),
             Command::Wear(a) => a.run(),
             Command::Study(a) => a.run(),
+            Command::Evolve(a) => a.run(),
             Command::Gait(a) => a.run(),
             Command::Geometry(a) => a.run(),
             Command::Friction(a) => a.run(),

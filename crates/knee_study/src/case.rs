@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use knee_core::contact::CondyleSummary;
 use knee_core::sim::CycleSummary;
-use knee_core::wear::{CycleDamage, WearNode};
+use knee_core::wear::{CycleDamage, NodeAccumulator, WearNode};
 use knee_io::{Params, Result};
 
 /// How many gait cycles a case runs.
@@ -184,6 +184,9 @@ pub struct CaseOutput {
     /// Wear, cross-shear and creep of the last cycle (per node in grid order, and per
     /// method), from [`knee_core::wear::cycle_damage`] with the case's `wear.*` parameters.
     pub damage: CycleDamage,
+    /// The last cycle's wear accumulators, one per node (grid order), which `damage`
+    /// was computed from (the wear-driven geometry update takes its creep from them).
+    pub accumulators: Vec<NodeAccumulator>,
     /// [`CaseRequest::trajectory_samples`] samples of the last cycle, in time order.
     pub trajectory: Vec<TrajectorySample>,
     /// With [`CaseRequest::acceleration`]: the femur acceleration at every accepted

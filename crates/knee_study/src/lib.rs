@@ -23,6 +23,7 @@
 
 pub mod case;
 pub mod compare;
+pub mod evolve;
 pub mod plot;
 pub mod report;
 pub mod run;

@@ -140,7 +140,9 @@ impl CaseRunner for SimCaseRunner {
         })?;
         let records = d.cycles().to_vec();
         let last = cs;
-        let damage = d.last_cycle().expect("at least one cycle").damage.clone();
+        let last_cycle = d.last_cycle().expect("at least one cycle");
+        let damage = last_cycle.damage.clone();
+        let accumulators = last_cycle.wear.clone();
         let acceleration = d
             .step_log
             .take()
@@ -155,6 +157,7 @@ impl CaseRunner for SimCaseRunner {
             probes: last.probes.into_iter().flatten().collect(),
             wear_nodes: d.sim.wear_nodes.clone(),
             damage,
+            accumulators,
             trajectory: last.trajectory,
             acceleration,
             sim_time_s: d.sim.state.t - t0,

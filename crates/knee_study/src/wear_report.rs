@@ -264,16 +264,32 @@ pub fn map_panel(
     m: WearMethod,
     unit: MapUnit,
 ) -> MapPanel {
+    node_panel(
+        title,
+        nodes,
+        d.nodes.iter().map(|nd| map_value(nd, d.cycles, q, m, unit)),
+        map_label(q, m, unit, d.cycles),
+    )
+}
+
+/// A map panel of per-node values (grid order; NaN = no data) on the tibial plateau:
+/// nodes as cells at (Z, X) [mm], compartments labelled, `colour_label` on the bar.
+pub fn node_panel(
+    title: &str,
+    nodes: &[WearNode],
+    values: impl Iterator<Item = f64>,
+    colour_label: String,
+) -> MapPanel {
     let mut p = MapPanel::new(
         title,
         Axis::linear("Z, medial–lateral [mm]"),
         Axis::linear("X, anterior ↑ [mm]"),
-        map_label(q, m, unit, d.cycles),
+        colour_label,
     );
     let mut top = f64::NEG_INFINITY;
     let mut zsum = [0.0f64; 2];
     let mut count = [0usize; 2];
-    for (n, nd) in nodes.iter().zip(&d.nodes) {
+    for (n, value) in nodes.iter().zip(values) {
         let (z, x) = (n.position.z * 1e3, n.position.x * 1e3);
         let size = n.area.max(0.0).sqrt() * 1e3;
         top = top.max(x + 0.5 * size);
@@ -284,7 +300,7 @@ pub fn map_panel(
             x: z,
             y: x,
             size,
-            value: map_value(nd, d.cycles, q, m, unit),
+            value,
         });
     }
     if top.is_finite() {

@@ -85,14 +85,16 @@ impl DepthMap {
             .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         match rows.next() {
             Some((_, h)) if h.trim().replace(' ', "") == HEADER => {}
-            Some((i, h)) => return Err(bad(
-                path,
-                format!(
+            Some((i, h)) => {
+                return Err(bad(
+                    path,
+                    format!(
                     "line {}: the header is `{}`; a depth map's columns are `{HEADER}` (SI units)",
                     i + 1,
                     h.trim()
                 ),
-            )),
+                ))
+            }
             None => return Err(bad(path, format!("empty; expected the header `{HEADER}`"))),
         }
         let mut points = Vec::new();
@@ -194,7 +196,7 @@ impl DepthMap {
                 let (tx, tz) = (fx - i0, fz - j0);
                 let (i0, j0) = (i0 as i64, j0 as i64);
                 // on a cell centre (to rounding) take the cell itself
-                let snap = |t: f64| t < 1e-9 || t > 1.0 - 1e-9;
+                let snap = |t: f64| !(1e-9..=1.0 - 1e-9).contains(&t);
                 if snap(tx) && snap(tz) {
                     return get(cell(n.position.x), cell(n.position.z));
                 }
