@@ -690,7 +690,7 @@ fn the_node_loads_an_evolved_insert_and_publishes_its_pressures() {
     let out = dir.join("run.mcap");
     let map_arg = format!("geometry.insert_wear_map:={}", map_path.display());
     let child = spawn_node(
-        "67",
+        "73",
         &[
             "--gait",
             "bags/walking.mcap",

@@ -400,48 +400,39 @@ fn write_outputs(
     let t = table(ev, plan.method);
     write("updates.csv", &t.csv())?;
     let mc = |n: f64| n * 1e-6;
-    let vol = LinePlot::new(
+    // one quantity against its linear extrapolation, vs service cycles
+    let against_linear = |title: &str,
+                          y: String,
+                          evolved: &dyn Fn(&UpdateRow) -> f64,
+                          linear: &dyn Fn(&(f64, f64)) -> f64| {
+        let pts = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+            (0..ev.rows.len())
+                .map(|k| (mc(ev.rows[k].cycles), f(k)))
+                .collect()
+        };
+        LinePlot::new(title, Axis::linear("service cycles [Mc]"), Axis::linear(y))
+            .with_series(Series::new(
+                "geometry updated",
+                pts(&|k| evolved(&ev.rows[k])),
+            ))
+            .with_series(Series::new(
+                "linear extrapolation",
+                pts(&|k| linear(&ev.linear[k])),
+            ))
+            .with_legend(Legend::UpperLeft)
+    };
+    let vol = against_linear(
         "Worn volume",
-        Axis::linear("service cycles [Mc]"),
-        Axis::linear(format!("volume, method {} [mm³]", plan.method.name())),
-    )
-    .with_series(Series::new(
-        "geometry updated",
-        ev.rows
-            .iter()
-            .map(|r| (mc(r.cycles), r.volume * 1e9))
-            .collect(),
-    ))
-    .with_series(Series::new(
-        "linear extrapolation",
-        ev.rows
-            .iter()
-            .zip(&ev.linear)
-            .map(|(r, l)| (mc(r.cycles), l.0 * 1e9))
-            .collect(),
-    ))
-    .with_legend(Legend::UpperLeft);
-    let depth = LinePlot::new(
+        format!("volume, method {} [mm³]", plan.method.name()),
+        &|r| r.volume * 1e9,
+        &|l| l.0 * 1e9,
+    );
+    let depth = against_linear(
         "Largest depth removed (wear + creep)",
-        Axis::linear("service cycles [Mc]"),
-        Axis::linear("depth [mm]"),
-    )
-    .with_series(Series::new(
-        "geometry updated",
-        ev.rows
-            .iter()
-            .map(|r| (mc(r.cycles), r.depth * 1e3))
-            .collect(),
-    ))
-    .with_series(Series::new(
-        "linear extrapolation",
-        ev.rows
-            .iter()
-            .zip(&ev.linear)
-            .map(|(r, l)| (mc(r.cycles), l.1 * 1e3))
-            .collect(),
-    ))
-    .with_legend(Legend::UpperLeft);
+        "depth [mm]".into(),
+        &|r| r.depth * 1e3,
+        &|l| l.1 * 1e3,
+    );
     let pressure = LinePlot::new(
         "Peak contact pressure over the cycle",
         Axis::linear("service cycles [Mc]"),
