@@ -6,10 +6,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# System tools the tests use: ip (iproute2), unshare (util-linux).
+# System tools the tests use: ip (iproute2), unshare (util-linux), g++ (the colcon build
+# of msg/).
 missing=()
 command -v ip >/dev/null 2>&1 || missing+=(iproute2)
 command -v unshare >/dev/null 2>&1 || missing+=(util-linux)
+command -v g++ >/dev/null 2>&1 || missing+=(g++)
 if [ ${#missing[@]} -gt 0 ]; then
   echo "test.sh: installing ${missing[*]}"
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
@@ -25,6 +27,9 @@ fi
 if [ -f launch_scripts/setup_ros_venv.sh ]; then
   bash launch_scripts/setup_ros_venv.sh
   export KNEE_SIM_ROS_PYTHON="$PWD/.venv-ros/bin/python"
+  # msg/ (knee_sim_msgs) built with colcon from the ament/rosidl wheels, for rclpy
+  bash launch_scripts/build_msgs.sh
+  export KNEE_SIM_MSGS_ENV="$PWD/target/knee_sim_msgs/env.sh"
 fi
 
 # Build everything first (needs crates.io), then test offline in the namespace.

@@ -15,6 +15,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 mod support;
+use knee_io::record::Reader;
 use knee_ros::netns;
 use support::node::{finish, lines_until, stderr_lines};
 
@@ -106,4 +107,197 @@ fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
         log.contains("parameter friction.mu_c := 0.1 applied"),
         "{log}"
     );
+}
+
+/// The built interface package (`launch_scripts/build_msgs.sh`): `env.sh` of its install
+/// space, or `None` (a failure under `CI=true`).
+fn built_msgs() -> Option<PathBuf> {
+    let env = std::env::var_os("KNEE_SIM_MSGS_ENV")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("target/knee_sim_msgs/env.sh")
+        });
+    if env.exists() {
+        return Some(env);
+    }
+    let msg = format!(
+        "no colcon-built knee_sim_msgs at {} (run launch_scripts/build_msgs.sh)",
+        env.display()
+    );
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{msg}");
+    }
+    eprintln!("SKIPPED: {msg}");
+    None
+}
+
+/// The variables `env.sh` exports (it sets each to a value followed by the old one).
+fn env_sh(path: &Path) -> Vec<(String, String)> {
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "source '{}' && printf '%s\\n%s\\n%s\\n' \"$AMENT_PREFIX_PATH\" \"$PYTHONPATH\" \"$LD_LIBRARY_PATH\"",
+            path.display()
+        ))
+        .output()
+        .expect("bash");
+    let text = String::from_utf8_lossy(&o.stdout);
+    let mut v = text.lines().map(String::from);
+    ["AMENT_PREFIX_PATH", "PYTHONPATH", "LD_LIBRARY_PATH"]
+        .iter()
+        .map(|k| (k.to_string(), v.next().unwrap_or_default()))
+        .collect()
+}
+
+fn close(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+}
+
+/// msg/ built with colcon from the ament/rosidl wheels: rclpy subscribes to `/knee/contact`
+/// and `/knee/wear` with the generated `knee_sim_msgs` types, and every message it decodes
+/// equals, field by field, the one the node recorded with the same stamp.
+#[test]
+fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
+    if !netns::test_guard("rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs") {
+        return;
+    }
+    let Some(py) = ros_python() else { return };
+    let Some(env) = built_msgs() else { return };
+    use knee_io::msgs::knee_sim_msgs::{CondyleContact, ContactState, WearEstimate, WearState};
+    let dir = support::scratch("rclpy", "msgs");
+    let rec = dir.join("run.mcap");
+    let domain = "75";
+    let mut child = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .args([
+            "node",
+            "--gait",
+            "bags/walking.mcap",
+            "--duration",
+            "9",
+            "--record",
+        ])
+        .arg(&rec)
+        .args(["--ros-args", "-p", "contact.mesh_size:=0.0015"])
+        .env("ROS_DOMAIN_ID", domain)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node");
+    let lines = stderr_lines(&mut child);
+    let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
+    let o = Command::new(&py)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/rclpy_msgs_peer.py"))
+        .arg("6")
+        .envs(env_sh(&env))
+        .env("ROS_DOMAIN_ID", domain)
+        .output()
+        .expect("run the rclpy msgs peer");
+    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+    let log = format!("{}\n{rest}", log.join("\n"));
+    assert!(ok, "knee_sim node:\n{log}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let got: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "the rclpy peer printed no report ({e}): {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    assert_eq!(
+        got["types"],
+        serde_json::json!([
+            "knee_sim_msgs/msg/ContactState",
+            "knee_sim_msgs/msg/WearState"
+        ])
+    );
+    let recorded = Reader::open(&rec)
+        .unwrap()
+        .collect::<knee_io::Result<Vec<_>>>()
+        .unwrap();
+    let stamp = |h: &knee_io::msgs::std_msgs::Header| (h.stamp.sec as i64, h.stamp.nanosec as i64);
+    let json_stamp = |v: &serde_json::Value| {
+        let s = &v["header"]["stamp"];
+        (s[0].as_i64().unwrap(), s[1].as_i64().unwrap())
+    };
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let vec3 = |v: &serde_json::Value, x: [f64; 3]| (0..3).all(|k| close(f(&v[k]), x[k]));
+    let condyle = |v: &serde_json::Value, c: &CondyleContact| {
+        vec3(&v["force"], [c.force.x, c.force.y, c.force.z])
+            && vec3(&v["moment"], [c.moment.x, c.moment.y, c.moment.z])
+            && close(f(&v["area"]), c.area)
+            && close(f(&v["max_pressure"]), c.max_pressure)
+            && vec3(
+                &v["centre_of_pressure"],
+                [
+                    c.centre_of_pressure.x,
+                    c.centre_of_pressure.y,
+                    c.centre_of_pressure.z,
+                ],
+            )
+            && v["node_count"].as_u64() == Some(c.node_count as u64)
+    };
+    let estimate = |v: &serde_json::Value, e: &WearEstimate| {
+        close(f(&v["max_linear_wear_medial"]), e.max_linear_wear_medial)
+            && close(f(&v["max_linear_wear_lateral"]), e.max_linear_wear_lateral)
+            && close(f(&v["volumetric_wear"]), e.volumetric_wear)
+            && close(f(&v["max_creep"]), e.max_creep)
+    };
+    // /knee/contact: every message rclpy decoded is the recorded one of its stamp
+    let contacts: std::collections::HashMap<_, ContactState> = recorded
+        .iter()
+        .filter(|m| m.topic() == "/knee/contact")
+        .map(|m| m.decode::<ContactState>().unwrap())
+        .map(|c| (stamp(&c.header), c))
+        .collect();
+    let rc = got["contact"].as_array().unwrap();
+    eprintln!(
+        "rclpy decoded {} contact and {} wear states ({} and {} recorded)",
+        rc.len(),
+        got["wear"].as_array().map_or(0, Vec::len),
+        contacts.len(),
+        recorded.iter().filter(|m| m.topic() == "/knee/wear").count()
+    );
+    assert!(
+        rc.len() >= 50,
+        "rclpy decoded only {} contact states\n{log}",
+        rc.len()
+    );
+    let mut loaded = 0;
+    for v in rc {
+        let c = contacts
+            .get(&json_stamp(v))
+            .unwrap_or_else(|| panic!("no recorded /knee/contact at {:?}", json_stamp(v)));
+        assert_eq!(v["header"]["frame_id"], "tibia");
+        assert!(condyle(&v["medial"], &c.medial), "{v}\n{c:?}");
+        assert!(condyle(&v["lateral"], &c.lateral), "{v}\n{c:?}");
+        if c.medial.node_count > 0 {
+            loaded += 1;
+        }
+    }
+    assert!(
+        loaded > rc.len() / 2,
+        "{loaded} of {} with medial contact",
+        rc.len()
+    );
+    // /knee/wear: likewise, and the estimates are a real damage state
+    let wears: std::collections::HashMap<_, WearState> = recorded
+        .iter()
+        .filter(|m| m.topic() == "/knee/wear")
+        .map(|m| m.decode::<WearState>().unwrap())
+        .map(|w| (stamp(&w.header), w))
+        .collect();
+    let rw = got["wear"].as_array().unwrap();
+    assert!(!rw.is_empty(), "rclpy decoded no wear state\n{log}");
+    for v in rw {
+        let w = wears
+            .get(&json_stamp(v))
+            .unwrap_or_else(|| panic!("no recorded /knee/wear at {:?}", json_stamp(v)));
+        assert_eq!(v["header"]["frame_id"], "tibia");
+        assert!(close(f(&v["cycles"]), w.cycles));
+        assert!(estimate(&v["method_i"], &w.method_i), "{v}\n{w:?}");
+        assert!(estimate(&v["method_ii"], &w.method_ii), "{v}\n{w:?}");
+        assert!(estimate(&v["method_iii"], &w.method_iii), "{v}\n{w:?}");
+        assert!(w.method_i.volumetric_wear > 0.0, "{w:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

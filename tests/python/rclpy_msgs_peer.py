@@ -1,0 +1,88 @@
+"""rclpy with the colcon-built knee_sim_msgs (launch_scripts/build_msgs.sh): subscribes to
+/knee/contact (knee_sim_msgs/msg/ContactState) and /knee/wear (WearState) with the generated
+Python types for SECONDS, and prints every message received as JSON on stdout (the Rust
+test compares them with the node's own recording).
+
+    python rclpy_msgs_peer.py SECONDS
+"""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from knee_sim_msgs.msg import ContactState, WearState
+
+
+def vec(v):
+    return [v.x, v.y, v.z]
+
+
+def condyle(c):
+    return {
+        "force": vec(c.force),
+        "moment": vec(c.moment),
+        "area": c.area,
+        "max_pressure": c.max_pressure,
+        "centre_of_pressure": vec(c.centre_of_pressure),
+        "node_count": c.node_count,
+    }
+
+
+def estimate(e):
+    return {
+        "max_linear_wear_medial": e.max_linear_wear_medial,
+        "max_linear_wear_lateral": e.max_linear_wear_lateral,
+        "volumetric_wear": e.volumetric_wear,
+        "max_creep": e.max_creep,
+    }
+
+
+def header(h):
+    return {"stamp": [h.stamp.sec, h.stamp.nanosec], "frame_id": h.frame_id}
+
+
+def main():
+    seconds = float(sys.argv[1])
+    rclpy.init()
+    node = Node("knee_msgs_peer")
+    qos = QoSProfile(
+        depth=100,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+    out = {"contact": [], "wear": [], "types": []}
+
+    def on_contact(m):
+        out["contact"].append(
+            {"header": header(m.header), "medial": condyle(m.medial), "lateral": condyle(m.lateral)}
+        )
+
+    def on_wear(m):
+        out["wear"].append(
+            {
+                "header": header(m.header),
+                "cycles": m.cycles,
+                "method_i": estimate(m.method_i),
+                "method_ii": estimate(m.method_ii),
+                "method_iii": estimate(m.method_iii),
+            }
+        )
+
+    node.create_subscription(ContactState, "/knee/contact", on_contact, qos)
+    node.create_subscription(WearState, "/knee/wear", on_wear, qos)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    out["types"] = sorted(
+        {t for name, types in node.get_topic_names_and_types() if name in ("/knee/contact", "/knee/wear") for t in types}
+    )
+    node.destroy_node()
+    rclpy.shutdown()
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
