@@ -154,8 +154,10 @@ fn close(a: f64, b: f64) -> bool {
 }
 
 /// msg/ built with colcon from the ament/rosidl wheels: rclpy subscribes to `/knee/contact`
-/// and `/knee/wear` with the generated `knee_sim_msgs` types, and every message it decodes
-/// equals, field by field, the one the node recorded with the same stamp.
+/// and `/knee/wear` with the generated `knee_sim_msgs` types, and to `/tf` with a
+/// `tf2_msgs/TFMessage` generated from its .msg (no wheel of tf2_msgs exists), and every
+/// message it decodes equals, field by field, the one the node recorded with the same
+/// stamp.
 #[test]
 fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     if !netns::test_guard("rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs") {
@@ -167,6 +169,8 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     let dir = support::scratch("rclpy", "msgs");
     let rec = dir.join("run.mcap");
     let domain = "75";
+    // the bag is one 5.5 s stretch of five cycles: the node completes its first gait
+    // cycle, and publishes /knee/wear, at 5.5 s; the peer listens until ~8 s
     let mut child = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
         .args([
             "node",
@@ -188,7 +192,7 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
     let o = Command::new(&py)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/rclpy_msgs_peer.py"))
-        .arg("6")
+        .arg("7")
         .envs(env_sh(&env))
         .env("ROS_DOMAIN_ID", domain)
         .output()
@@ -207,7 +211,8 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
         got["types"],
         serde_json::json!([
             "knee_sim_msgs/msg/ContactState",
-            "knee_sim_msgs/msg/WearState"
+            "knee_sim_msgs/msg/WearState",
+            "tf2_msgs/msg/TFMessage"
         ])
     );
     let recorded = Reader::open(&rec)
@@ -255,7 +260,10 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
         rc.len(),
         got["wear"].as_array().map_or(0, Vec::len),
         contacts.len(),
-        recorded.iter().filter(|m| m.topic() == "/knee/wear").count()
+        recorded
+            .iter()
+            .filter(|m| m.topic() == "/knee/wear")
+            .count()
     );
     assert!(
         rc.len() >= 50,
@@ -298,6 +306,33 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
         assert!(estimate(&v["method_ii"], &w.method_ii), "{v}\n{w:?}");
         assert!(estimate(&v["method_iii"], &w.method_iii), "{v}\n{w:?}");
         assert!(w.method_i.volumetric_wear > 0.0, "{w:?}");
+    }
+    // /tf: tibia → femur, the recorded transform of each stamp
+    use knee_io::msgs::tf2_msgs::TFMessage;
+    let tfs: std::collections::HashMap<_, _> = recorded
+        .iter()
+        .filter(|m| m.topic() == "/tf")
+        .flat_map(|m| m.decode::<TFMessage>().unwrap().transforms)
+        .map(|t| (stamp(&t.header), t))
+        .collect();
+    let rt = got["tf"].as_array().unwrap();
+    assert!(
+        rt.len() >= 50,
+        "rclpy decoded only {} transforms\n{log}",
+        rt.len()
+    );
+    for v in rt {
+        let t = tfs
+            .get(&json_stamp(v))
+            .unwrap_or_else(|| panic!("no recorded /tf at {:?}", json_stamp(v)));
+        assert_eq!(v["header"]["frame_id"], t.header.frame_id.as_str());
+        assert_eq!(v["child_frame_id"], t.child_frame_id.as_str());
+        let (p, q) = (&t.transform.translation, &t.transform.rotation);
+        assert!(vec3(&v["translation"], [p.x, p.y, p.z]), "{v}");
+        assert!(
+            (0..4).all(|k| close(f(&v["rotation"][k]), [q.x, q.y, q.z, q.w][k])),
+            "{v}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

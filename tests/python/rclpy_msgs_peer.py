@@ -1,5 +1,6 @@
 """rclpy with the colcon-built knee_sim_msgs (launch_scripts/build_msgs.sh): subscribes to
-/knee/contact (knee_sim_msgs/msg/ContactState) and /knee/wear (WearState) with the generated
+/knee/contact (knee_sim_msgs/msg/ContactState), /knee/wear (WearState) and /tf
+(tf2_msgs/msg/TFMessage, generated there too: no wheel of it exists) with the generated
 Python types for SECONDS, and prints every message received as JSON on stdout (the Rust
 test compares them with the node's own recording).
 
@@ -14,6 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from knee_sim_msgs.msg import ContactState, WearState
+from tf2_msgs.msg import TFMessage
 
 
 def vec(v):
@@ -53,7 +55,7 @@ def main():
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )
-    out = {"contact": [], "wear": [], "types": []}
+    out = {"contact": [], "wear": [], "tf": [], "types": []}
 
     def on_contact(m):
         out["contact"].append(
@@ -71,13 +73,26 @@ def main():
             }
         )
 
+    def on_tf(m):
+        for t in m.transforms:
+            r = t.transform.rotation
+            out["tf"].append(
+                {
+                    "header": header(t.header),
+                    "child_frame_id": t.child_frame_id,
+                    "translation": vec(t.transform.translation),
+                    "rotation": [r.x, r.y, r.z, r.w],
+                }
+            )
+
+    node.create_subscription(TFMessage, "/tf", on_tf, QoSProfile(depth=100))
     node.create_subscription(ContactState, "/knee/contact", on_contact, qos)
     node.create_subscription(WearState, "/knee/wear", on_wear, qos)
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.1)
     out["types"] = sorted(
-        {t for name, types in node.get_topic_names_and_types() if name in ("/knee/contact", "/knee/wear") for t in types}
+        {t for name, types in node.get_topic_names_and_types() if name in ("/knee/contact", "/knee/wear", "/tf") for t in types}
     )
     node.destroy_node()
     rclpy.shutdown()
