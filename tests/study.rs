@@ -509,7 +509,7 @@ fn shipped_studies_load_with_the_papers_cases() {
         ("stribeck.yaml", 8),
         ("mesh.yaml", 3),
         // Figure 7's six cases and the two dynamic laws
-        ("vibration.yaml", 8),
+        ("vibration.yaml", 10),
     ];
     for (file, n) in expect {
         let s = Study::load(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));

@@ -1,5 +1,6 @@
 # Friction-induced vibration: the spectrum of the femur acceleration (paper Figure 7) for
-# Coulomb μ_c = 0.05, Stribeck μ_s/μ_c = 0.05/0.0325, and the models A1, B1, A2, C1.
+# Coulomb μ_c = 0.05, Stribeck μ_s/μ_c = 0.05/0.0325, and the models A1, B1, A2, C1; beyond the
+# paper, the dynamic laws LuGre and Dahl against B1, B2, B3.
 # Askari & Andersen, Appl. Sci. 2021, §8.1 (peaks near 12 kHz for μ ≥ 0.1, none at 0.05).
 # Run: knee_sim study params/studies/vibration.yaml --out out/vibration
 title: "Friction-induced vibration (paper Figure 7)"
@@ -38,6 +39,12 @@ cases:
     set: {friction.model: lugre, friction.mu_s: 0.1, friction.mu_c: 0.065}
   - name: "(h) Dahl 0.065"
     set: {friction.model: dahl, friction.mu_c: 0.065}
+  # B2, B3: the Stribeck laws with pressure-dependent μ_c, at their defaults (the
+  # comparison for the dynamic laws)
+  - name: "(i) B2"
+    set: {friction.model: B2}
+  - name: "(j) B3"
+    set: {friction.model: B3}
 tables:
   - kind: vibration
     title: "Dominant frequencies of the femur acceleration"
