@@ -13,8 +13,8 @@ use knee_study::CycleSpec;
 use super::{ParamArgs, UsageError};
 
 const AFTER_HELP: &str = "\
-Today's wear numbers (simulate, wear, study) take one steady gait cycle and multiply it
-by the service cycles: the paper's linear assumption. evolve cuts the service life into
+simulate, wear, study and the node take one steady gait cycle's wear and multiply it by
+the service cycles: the paper's linear assumption. evolve cuts the service life into
 --updates intervals instead. For each it runs the gait to a steady cycle on the insert
 as it is, removes that interval's wear (--method) and creep (Lee-Pienkowski, time
 hardening) from the bearing surface node by node (heights, normals, areas and the
@@ -56,7 +56,7 @@ pub struct EvolveArgs {
     #[arg(long, value_name = "M", default_value = "i", value_parser = ["i", "ii", "iii"])]
     pub method: String,
     /// Steady-state threshold: RMS change of the femur trajectory between cycles [m].
-    #[arg(long, value_name = "M", default_value_t = 5e-5)]
+    #[arg(long, value_name = "METRES", default_value_t = 5e-5)]
     pub steady: f64,
     /// Most gait cycles per update (a cycle still changing then is marked not steady).
     #[arg(long, value_name = "N", default_value_t = 6)]
