@@ -38,6 +38,19 @@ fn ros_python() -> Option<PathBuf> {
     None
 }
 
+/// `knee_sim node ARGS` (the real binary) on `domain`, stderr piped.
+fn spawn_node(domain: &str, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .arg("node")
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node")
+}
+
 #[test]
 fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
     if !netns::test_guard(
@@ -47,14 +60,7 @@ fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
     }
     let Some(py) = ros_python() else { return };
     let domain = "74";
-    let mut child = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args(["node", "--ros-args", "-p", "contact.mesh_size:=0.0015"])
-        .env("ROS_DOMAIN_ID", domain)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn knee_sim node");
+    let mut child = spawn_node(domain, &["--ros-args", "-p", "contact.mesh_size:=0.0015"]);
     let lines = stderr_lines(&mut child);
     // the node is up once it has logged its start line
     let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
@@ -170,33 +176,33 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     let rec = dir.join("run.mcap");
     let domain = "75";
     // the bag is one 5.5 s stretch of five cycles: the node completes its first gait
-    // cycle, and publishes /knee/wear, at 5.5 s; the peer listens until ~8 s
-    let mut child = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .args([
-            "node",
+    // cycle, and publishes /knee/wear, at 5.5 s of its time; the peer listens 7 s and on
+    // until a wear state has come (a busy machine runs the node behind real time), then
+    // the node is stopped
+    let rec_arg = rec.display().to_string();
+    let mut child = spawn_node(
+        domain,
+        &[
             "--gait",
             "bags/walking.mcap",
-            "--duration",
-            "9",
             "--record",
-        ])
-        .arg(&rec)
-        .args(["--ros-args", "-p", "contact.mesh_size:=0.0015"])
-        .env("ROS_DOMAIN_ID", domain)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn knee_sim node");
+            &rec_arg,
+            "--ros-args",
+            "-p",
+            "contact.mesh_size:=0.0015",
+        ],
+    );
     let lines = stderr_lines(&mut child);
     let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
     let o = Command::new(&py)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/rclpy_msgs_peer.py"))
-        .arg("7")
+        .args(["7", "60"])
         .envs(env_sh(&env))
         .env("ROS_DOMAIN_ID", domain)
         .output()
         .expect("run the rclpy msgs peer");
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
     let (ok, rest) = finish(child, lines, Duration::from_secs(60));
     let log = format!("{}\n{rest}", log.join("\n"));
     assert!(ok, "knee_sim node:\n{log}");

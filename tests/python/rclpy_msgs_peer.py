@@ -1,10 +1,11 @@
 """rclpy with the colcon-built knee_sim_msgs (launch_scripts/build_msgs.sh): subscribes to
 /knee/contact (knee_sim_msgs/msg/ContactState), /knee/wear (WearState) and /tf
 (tf2_msgs/msg/TFMessage, generated there too: no wheel of it exists) with the generated
-Python types for SECONDS, and prints every message received as JSON on stdout (the Rust
-test compares them with the node's own recording).
+Python types for SECONDS and on until a wear state has come (at most MAX_SECONDS), and
+prints every message received as JSON on stdout (the Rust test compares them with the
+node's own recording).
 
-    python rclpy_msgs_peer.py SECONDS
+    python rclpy_msgs_peer.py SECONDS MAX_SECONDS
 """
 import json
 import sys
@@ -48,6 +49,7 @@ def header(h):
 
 def main():
     seconds = float(sys.argv[1])
+    longest = float(sys.argv[2])
     rclpy.init()
     node = Node("knee_msgs_peer")
     qos = QoSProfile(
@@ -88,8 +90,11 @@ def main():
     node.create_subscription(TFMessage, "/tf", on_tf, QoSProfile(depth=100))
     node.create_subscription(ContactState, "/knee/contact", on_contact, qos)
     node.create_subscription(WearState, "/knee/wear", on_wear, qos)
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    start = time.monotonic()
+    while True:
+        waited = time.monotonic() - start
+        if waited >= longest or (waited >= seconds and out["wear"]):
+            break
         rclpy.spin_once(node, timeout_sec=0.1)
     out["types"] = sorted(
         {t for name, types in node.get_topic_names_and_types() if name in ("/knee/contact", "/knee/wear", "/tf") for t in types}

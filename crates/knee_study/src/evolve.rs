@@ -135,18 +135,6 @@ fn row(k: usize, n: f64, out: &CaseOutput, damage: &InsertDamage, cycles: CycleS
     }
 }
 
-/// The depth map of `depth` on `nodes` (their grid columns: a worn grid keeps X, Z).
-fn depth_map(nodes: &[WearNode], depth: &[f64]) -> DepthMap {
-    DepthMap {
-        points: nodes
-            .iter()
-            .zip(depth)
-            .filter(|(_, d)| **d > 0.0)
-            .map(|(n, d)| [n.position.x, n.position.z, *d])
-            .collect(),
-    }
-}
-
 fn depth_figure(
     path: &Path,
     nodes: &[WearNode],
@@ -239,7 +227,8 @@ pub fn run_evolve(
                 plan.interval(),
             )?;
             let name = format!("insert_depth_{:02}.csv", k + 1);
-            depth_map(&out.wear_nodes, &damage.depth()).write(
+            let columns = out.wear_nodes.iter().map(|n| [n.position.x, n.position.z]);
+            DepthMap::from_columns(columns, &damage.depth()).write(
                 &dir.join(&name),
                 &[
                     format!(

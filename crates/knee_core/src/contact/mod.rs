@@ -541,6 +541,18 @@ const BAND_SLACK: f64 = simd::NORMAL_BELOW as f64;
 /// slightly above 1).
 const BAND_LIPSCHITZ: f64 = 1.05;
 
+/// What follows from a tibial grid: the stiffnesses K = Λ/Ξ [Pa/m], the nodes' SIMD
+/// layout and (with `block_cull`) the culling blocks.
+fn grid_parts(
+    grid: &BearingGrid,
+    lambda: f64,
+    block_cull: bool,
+) -> (Vec<f64>, simd::Soa, Option<Vec<Block>>) {
+    let stiffness = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
+    let soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
+    (stiffness, soa, block_cull.then(|| make_blocks(grid)))
+}
+
 impl ContactModel {
     /// Build everything the parameters describe: the implant `geometry` gives for a
     /// `side` knee (built-in or STL), the grid at `contact.mesh_size`, the femoral
@@ -580,12 +592,8 @@ impl ContactModel {
     /// depth).
     pub fn wear_insert(&mut self, depth: &[f64]) -> Result<()> {
         let grid = self.grid.worn(depth)?;
-        let lambda = self.lambda;
-        self.stiffness = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
-        self.soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
-        if self.blocks.is_some() {
-            self.blocks = Some(make_blocks(&grid));
-        }
+        (self.stiffness, self.soa, self.blocks) =
+            grid_parts(&grid, self.lambda, self.blocks.is_some());
         self.grid = grid;
         if let Some(rest) = self.find_rest_state() {
             self.rest = rest;
@@ -699,14 +707,12 @@ impl ContactModel {
         c: &ContactParams,
     ) -> Result<ContactModel> {
         c.validate("contact")?;
-        let lambda = c.lambda();
-        let stiffness: Vec<f64> = grid.nodes.iter().map(|n| lambda / n.thickness).collect();
-        let soa = simd::Soa::from_points(grid.nodes.iter().map(|n| n.position));
-        let blocks = c.block_cull.then(|| make_blocks(&grid));
         let kernel = match c.simd {
             Simd::Auto => simd::Kernel::detect(),
             Simd::Scalar => simd::Kernel::Scalar,
         };
+        let lambda = c.lambda();
+        let (stiffness, soa, blocks) = grid_parts(&grid, lambda, c.block_cull);
         Ok(ContactModel {
             lambda,
             rest: FemurState::at_rest(Vector3::zeros(), Vector3::zeros()),

@@ -49,12 +49,21 @@ impl DepthMap {
     /// left out.
     pub fn from_grid(grid: &BearingGrid, depth: &[f64]) -> DepthMap {
         let h = grid.spacing;
-        let points = grid
-            .nodes
-            .iter()
+        Self::from_columns(
+            grid.nodes
+                .iter()
+                .map(|n| [(n.ij.0 as f64 + 0.5) * h, (n.ij.1 as f64 + 0.5) * h]),
+            depth,
+        )
+    }
+
+    /// The map of `depth[i]` [m] at the grid columns (X, Z) [m] `columns` gives, in the
+    /// same order (a worn grid keeps its nodes' X and Z); zero depths are left out.
+    pub fn from_columns(columns: impl Iterator<Item = [f64; 2]>, depth: &[f64]) -> DepthMap {
+        let points = columns
             .zip(depth)
             .filter(|(_, d)| **d > 0.0)
-            .map(|(n, d)| [(n.ij.0 as f64 + 0.5) * h, (n.ij.1 as f64 + 0.5) * h, *d])
+            .map(|(c, d)| [c[0], c[1], *d])
             .collect();
         DepthMap { points }
     }
