@@ -8,7 +8,7 @@
 mod support;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use knee_core::gait::opensim::StoMapping;
@@ -298,19 +298,6 @@ fn node_runs_from_a_gait_and_records_a_readable_mcap() {
     );
     assert!((v["/knee/flexion_angle"]["first_data"].as_f64().unwrap() - 0.3).abs() < 1e-12);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// `knee_sim node ARGS` (the real binary, real physics) on `domain`, stderr piped.
-fn spawn_node(domain: &str, args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .arg("node")
-        .args(args)
-        .env("ROS_DOMAIN_ID", domain)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn knee_sim node")
 }
 
 /// What a recording of the real node must hold: poses (frame tibia) and contact

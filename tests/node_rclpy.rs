@@ -11,13 +11,13 @@
 //! it the test says so and passes, unless `CI=true`, where it fails.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
 mod support;
 use knee_io::record::Reader;
 use knee_ros::netns;
-use support::node::{finish, lines_until, stderr_lines};
+use support::node::{finish, lines_until, spawn_node, stderr_lines};
 
 fn ros_python() -> Option<PathBuf> {
     let py = std::env::var_os("KNEE_SIM_ROS_PYTHON")
@@ -36,19 +36,6 @@ fn ros_python() -> Option<PathBuf> {
     }
     eprintln!("SKIPPED: {msg}");
     None
-}
-
-/// `knee_sim node ARGS` (the real binary) on `domain`, stderr piped.
-fn spawn_node(domain: &str, args: &[&str]) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_knee_sim"))
-        .arg("node")
-        .args(args)
-        .env("ROS_DOMAIN_ID", domain)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn knee_sim node")
 }
 
 #[test]

@@ -181,3 +181,17 @@ pub fn finish(
     let text: Vec<String> = lines.iter().collect();
     (status.is_some_and(|s| s.success()), text.join("\n"))
 }
+
+/// `knee_sim node ARGS` (the real binary, real physics) on ROS_DOMAIN_ID `domain`, run in
+/// the repository root, stderr piped (read it with [`stderr_lines`]).
+pub fn spawn_node(domain: &str, args: &[&str]) -> std::process::Child {
+    std::process::Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .arg("node")
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn knee_sim node")
+}
