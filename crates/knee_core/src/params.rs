@@ -30,6 +30,40 @@ pub trait Section {
 pub mod check {
     use super::*;
 
+    use std::cell::RefCell;
+
+    /// The range a check allows, as [`record`] reports it.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Bound {
+        /// Smallest allowed value.
+        pub lo: f64,
+        /// Largest allowed value (`f64::INFINITY`: unbounded).
+        pub hi: f64,
+        /// Whether `lo` itself is refused (`positive`: v > 0).
+        pub lo_open: bool,
+    }
+
+    thread_local! {
+        static RECORDING: RefCell<Option<Vec<(String, Bound)>>> = const { RefCell::new(None) };
+    }
+
+    fn note(key: &str, bound: Bound) {
+        RECORDING.with(|r| {
+            if let Some(v) = r.borrow_mut().as_mut() {
+                v.push((key.to_string(), bound));
+            }
+        });
+    }
+
+    /// Run `f` (typically a `validate`) and return every range it checked, by key, in
+    /// the order checked: the one source of the ranges that parameter descriptions
+    /// publish, so they cannot drift from what is enforced.
+    pub fn record(f: impl FnOnce()) -> Vec<(String, Bound)> {
+        RECORDING.with(|r| *r.borrow_mut() = Some(Vec::new()));
+        f();
+        RECORDING.with(|r| r.borrow_mut().take().unwrap_or_default())
+    }
+
     fn finite(key: &str, v: f64) -> Result<()> {
         if v.is_finite() {
             Ok(())
@@ -43,6 +77,14 @@ pub mod check {
 
     /// `lo ≤ v ≤ hi`.
     pub fn in_range(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+        note(
+            key,
+            Bound {
+                lo,
+                hi,
+                lo_open: false,
+            },
+        );
         finite(key, v)?;
         if v < lo || v > hi {
             return Err(Error::param(
@@ -55,6 +97,14 @@ pub mod check {
 
     /// `v > 0` (and finite).
     pub fn positive(key: &str, v: f64) -> Result<()> {
+        note(
+            key,
+            Bound {
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_open: true,
+            },
+        );
         finite(key, v)?;
         if v <= 0.0 {
             return Err(Error::param(
@@ -67,6 +117,14 @@ pub mod check {
 
     /// `v ≥ 0` (and finite).
     pub fn non_negative(key: &str, v: f64) -> Result<()> {
+        note(
+            key,
+            Bound {
+                lo: 0.0,
+                hi: f64::INFINITY,
+                lo_open: false,
+            },
+        );
         finite(key, v)?;
         if v < 0.0 {
             return Err(Error::param(

@@ -25,6 +25,7 @@
 //! struct; [`ros::apply`], the path of every file and override, checks each name against
 //! the tree before deserialising, and every section denies unknown fields itself.)
 
+pub mod describe;
 pub mod ros;
 
 use serde::{Deserialize, Serialize};

@@ -67,24 +67,45 @@ impl LiveParams {
     /// The parameter services' set action: apply the change and send it to the physics
     /// thread.
     pub fn apply(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
-        let mut cur = self.current.lock().unwrap_or_else(|e| e.into_inner());
-        let Some(new) = check(&cur, name, value)? else {
-            return Ok(());
-        };
-        *cur = new.clone();
-        let text = serde_yaml_ng::to_string(&parameter_to_yaml(value))
-            .unwrap_or_default()
-            .trim()
-            .to_string();
-        let _ = self
-            .tx
+        self.apply_all(&[(name.to_string(), value.clone())])
+    }
+
+    /// The current tree.
+    pub fn current(&self) -> Params {
+        self.current
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .send(ParamChange {
+            .clone()
+    }
+
+    /// Apply several changes all or nothing (each checked on the tree with the ones
+    /// before it); the changed ones go to the physics thread, each with the final tree.
+    pub fn apply_all(&self, changes: &[(String, ParameterValue)]) -> Result<(), String> {
+        let mut cur = self.current.lock().unwrap_or_else(|e| e.into_inner());
+        let mut tree = cur.clone();
+        let mut changed = Vec::new();
+        for (name, value) in changes {
+            if let Some(new) = check(&tree, name, value)? {
+                tree = new;
+                changed.push((name, value));
+            }
+        }
+        if changed.is_empty() {
+            return Ok(());
+        }
+        *cur = tree.clone();
+        let tx = self.tx.lock().unwrap_or_else(|e| e.into_inner());
+        for (name, value) in changed {
+            let text = serde_yaml_ng::to_string(&parameter_to_yaml(value))
+                .unwrap_or_default()
+                .trim()
+                .to_string();
+            let _ = tx.send(ParamChange {
                 name: name.to_string(),
                 value: text,
-                params: new,
+                params: tree.clone(),
             });
+        }
         Ok(())
     }
 }
@@ -150,6 +171,27 @@ mod tests {
             .unwrap_err();
         assert!(e.contains("mu_c"), "{e}");
         assert!(rx.try_recv().is_err());
+        // all or nothing: a refused second change leaves the first unapplied
+        let e = live
+            .apply_all(&[
+                ("friction.mu_c".into(), ParameterValue::Double(0.3)),
+                ("contact.mesh_size".into(), ParameterValue::Double(0.0006)),
+            ])
+            .unwrap_err();
+        assert!(e.contains("contact.mesh_size"), "{e}");
+        assert_eq!(live.current().sim.friction.mu_c, 0.2);
+        assert!(rx.try_recv().is_err());
+        live.apply_all(&[
+            ("friction.mu_c".into(), ParameterValue::Double(0.3)),
+            ("publish_rate".into(), ParameterValue::Double(100.0)),
+        ])
+        .unwrap();
+        let (a, b) = (rx.try_recv().unwrap(), rx.try_recv().unwrap());
+        assert_eq!(
+            (a.name.as_str(), b.name.as_str()),
+            ("friction.mu_c", "publish_rate")
+        );
+        assert_eq!(a.params.publish_rate, 100.0);
         // a value that equals the current one is accepted even if not settable
         assert!(live
             .validate("contact.mesh_size", &ParameterValue::Double(0.0004))

@@ -11,14 +11,17 @@
 //!   table, publishes and records them.
 //! * **subscriptions** ([`inputs`]) — receives flexion, load and `/clock`, validates and
 //!   stamps the samples, wakes the physics thread.
-//! * **spinner** — ros2-client's discovery, parameter services and rosout.
+//! * the caller's thread answers the parameter services ([`param_services`], served by
+//!   knee_sim itself: ros2-client's spinner, which would also subscribe `/clock` as
+//!   `builtin_interfaces/msg/Time`, is not run) and waits for the stop flag or the
+//!   duration, then stops the rest.
 //! * **gait feeder** (`--gait`) — delivers the gait's samples at their time.
-//! * the caller's thread waits for the stop flag or the duration, then stops the rest.
 
 mod diagnostics;
 mod inputs;
 mod live_params;
 mod log;
+mod param_services;
 mod physics_thread;
 mod publish;
 mod recording;
@@ -61,6 +64,7 @@ use crate::ros_types::{self, type_name, yaml_to_parameter};
 use inputs::{InputRecording, InputSide, Inputs};
 use live_params::LiveParams;
 use log::Logger;
+use param_services::ParamServices;
 use physics_thread::{physics_thread, PhysicsShared};
 use publish::{publishing_thread, PublishCtx, Publishers};
 use recording::Recording;
@@ -222,32 +226,35 @@ fn subscription<M: RosMessage>(
         .map_err(|e| NodeError::Dds(format!("subscription {topic}: {e:?}")))
 }
 
-/// The DDS node with every parameter declared and the parameter services' validator
-/// and set action in place; run-time changes arrive on the returned receiver.
+/// The DDS node with every parameter declared, and its parameter services; run-time
+/// changes arrive on the returned receiver.
 fn ros_node(
     context: &Context,
     names: &Names,
     params: &Params,
     rosout: bool,
-) -> Result<(Node, mpsc::Receiver<ParamChange>), NodeError> {
+) -> Result<(Node, ParamServices, mpsc::Receiver<ParamChange>), NodeError> {
     let node_name = NodeName::new(&names.namespace, &names.node)
         .map_err(|e| NodeError::Config(format!("node name: {e}")))?;
     let (ptx, prx) = mpsc::channel();
     let live = Arc::new(LiveParams::new(params.clone(), ptx));
+    // ros2-client's own store keeps the declared values (and publishes
+    // /parameter_events); the services are knee_sim's (param_services)
     let mut opts = NodeOptions::new()
         .enable_rosout(rosout)
-        .start_parameter_services(true);
+        .start_parameter_services(false);
     for (name, value) in params.to_flat() {
         opts = opts.declare_parameter(&name, yaml_to_parameter(&value));
     }
-    let (lv, la) = (live.clone(), live);
+    let (lv, la) = (live.clone(), live.clone());
     opts = opts
         .parameter_validator(Box::new(move |n, v| lv.validate(n, v)))
         .parameter_set_action(Box::new(move |n, v| la.apply(n, v)));
-    let node = context
+    let mut node = context
         .new_node(node_name, opts)
         .map_err(|e| NodeError::Dds(format!("node: {e}")))?;
-    Ok((node, prx))
+    let services = ParamServices::new(&mut node, live)?;
+    Ok((node, services, prx))
 }
 
 /// The input subscriptions (none when a gait file feeds the node) and, under
@@ -419,6 +426,7 @@ fn start_inputs(
 fn wait_for_stop(
     config: &NodeConfig,
     node: &mut Node,
+    services: &ParamServices,
     clock: &NodeClock,
     inputs: &Inputs,
     topics_in: [&str; 2],
@@ -444,7 +452,8 @@ fn wait_for_stop(
             log.error("use_sim_time cannot change while the node runs; restart the node to change it (value restored)");
             let _ = node.set_parameter("use_sim_time", sim_time_param.clone());
         }
-        thread::sleep(Duration::from_millis(10));
+        services.poll(node);
+        thread::sleep(Duration::from_millis(5));
     }
 }
 
@@ -465,7 +474,7 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     let (dp, net_note) = participant(config.domain_id, params.localhost_only)?;
     let context =
         Context::from_domain_participant(dp).map_err(|e| NodeError::Dds(format!("{e:?}")))?;
-    let (mut node, params_rx) = ros_node(&context, &names, &params, config.rosout)?;
+    let (mut node, services, params_rx) = ros_node(&context, &names, &params, config.rosout)?;
 
     let clock = Arc::new(if params.use_sim_time {
         NodeClock::sim()
@@ -488,7 +497,7 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         })
     });
 
-    // Topics. /clock first (rosgraph_msgs/Clock), before the spinner makes its own.
+    // Topics: /clock (rosgraph_msgs/Clock) under use_sim_time, then the inputs.
     let flexion_topic = names.topic(topics::FLEXION_ANGLE.node_name());
     let load_topic = names.topic(topics::FEMUR_LOAD.node_name());
     let gait = config.gait.take().map(|g| (g, config.gait_loop));
@@ -499,13 +508,6 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         recording.as_deref(),
         config.publish_clock,
     )?;
-
-    let spinner = node
-        .spinner()
-        .map_err(|e| NodeError::Dds(format!("spinner: {e:?}")))?;
-    let spin_thread = spawn("ros-spinner", move || {
-        let _ = futures::executor::block_on(spinner.spin());
-    })?;
 
     if let Some(n) = &net_note {
         log.warn(n);
@@ -589,6 +591,7 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
     wait_for_stop(
         &config,
         &mut node,
+        &services,
         &clock,
         &inputs,
         [&flexion_topic, &load_topic],
@@ -623,8 +626,8 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         pr.t,
         wall0.elapsed().as_secs_f64()
     ));
+    drop(services);
     drop(node);
-    let _ = spin_thread.join();
     Ok(RunSummary {
         sim_time: pr.t,
         simulated: pr.simulated,

@@ -1,0 +1,364 @@
+//! The node's six ROS 2 parameter services (`rcl_interfaces`), served by knee_sim
+//! itself rather than by ros2-client's spinner, so that `describe_parameters` can say
+//! what each parameter is:
+//!
+//! | service | answer |
+//! |---|---|
+//! | `~/list_parameters` | names and prefixes, with rclcpp's prefix/depth rule |
+//! | `~/get_parameters`, `~/get_parameter_types` | the current tree ([`LiveParams`]) |
+//! | `~/set_parameters`, `~/set_parameters_atomically` | validated against the whole tree ([`LiveParams::apply_all`]); refusals carry the reason |
+//! | `~/describe_parameters` | description and unit (the comment of `params/default.yaml`), the enforced range, `read_only` for start-up-only parameters |
+//!
+//! Requests and replies use ros2-client's "Enhanced" RPC framing (rmw_fastrtps's, ROS
+//! 2's default middleware) with rcl's service QoS (reliable, volatile, keep-last 10).
+//! Every accepted change is also set in ros2-client's own store, which publishes it on
+//! `/parameter_events`. The services are polled by the node's main thread every few
+//! milliseconds; they never touch the physics thread, which receives changes typed.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
+
+use knee_io::params::describe::{self, Bound};
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces as rcl;
+use ros2_client::{
+    qos::{Durability, History, Reliability},
+    Message, Name, Node, ParameterValue, QosProfile, Server, ServiceMapping, ServiceTypeName,
+};
+
+use super::live_params::{runtime_settable, LiveParams};
+use super::NodeError;
+use crate::ros_types::yaml_to_parameter;
+
+/// rcl's `rmw_qos_profile_services_default`: reliable, volatile, keep-last 10.
+fn service_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: ros2_client::qos::WhenFull::Wait(std::time::Duration::from_millis(100)),
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// The six servers and what they answer from.
+pub(crate) struct ParamServices {
+    live: Arc<LiveParams>,
+    descriptions: BTreeMap<String, String>,
+    list: Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
+    get: Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
+    types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
+    set: Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+    set_atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+}
+
+fn server<Req: Message + Clone + 'static, Resp: Message + 'static>(
+    node: &mut Node,
+    service: &str,
+    type_name: &str,
+) -> Result<Server<Req, Resp>, NodeError> {
+    let name = Name::new(&node.fully_qualified_name(), service)
+        .map_err(|e| NodeError::Config(format!("service {service}: {e}")))?;
+    node.create_server(
+        ServiceMapping::Enhanced,
+        &name,
+        &ServiceTypeName::new("rcl_interfaces", type_name),
+        service_qos(),
+        service_qos(),
+    )
+    .map_err(|e| NodeError::Dds(format!("service {service}: {e:?}")))
+}
+
+impl ParamServices {
+    /// Create the six services on `node`, answering from `live`.
+    pub fn new(node: &mut Node, live: Arc<LiveParams>) -> Result<ParamServices, NodeError> {
+        Ok(ParamServices {
+            live,
+            descriptions: describe::descriptions(),
+            list: server(node, "list_parameters", "ListParameters")?,
+            get: server(node, "get_parameters", "GetParameters")?,
+            types: server(node, "get_parameter_types", "GetParameterTypes")?,
+            set: server(node, "set_parameters", "SetParameters")?,
+            set_atomic: server(node, "set_parameters_atomically", "SetParametersAtomically")?,
+            describe: server(node, "describe_parameters", "DescribeParameters")?,
+        })
+    }
+
+    /// Answer every pending request; `node` mirrors accepted changes into ros2-client's
+    /// store, which publishes them on `/parameter_events`. Returns the number answered.
+    pub fn poll(&self, node: &Node) -> usize {
+        let mut n = 0;
+        while let Ok(Some((id, req))) = self.list.receive_request() {
+            let _ = self.list.send_response(id, self.list_response(&req));
+            n += 1;
+        }
+        while let Ok(Some((id, req))) = self.get.receive_request() {
+            let values = self
+                .values(&req.names)
+                .into_iter()
+                .map(raw::ParameterValue::from);
+            let _ = self.get.send_response(
+                id,
+                rcl::GetParametersResponse {
+                    values: values.collect(),
+                },
+            );
+            n += 1;
+        }
+        while let Ok(Some((id, req))) = self.types.receive_request() {
+            let values = self
+                .values(&req.names)
+                .iter()
+                .map(|v| v.to_parameter_type() as u8)
+                .collect();
+            let _ = self
+                .types
+                .send_response(id, rcl::GetParameterTypesResponse { values });
+            n += 1;
+        }
+        while let Ok(Some((id, req))) = self.set.receive_request() {
+            // each parameter on its own, in order, as rclcpp's set_parameters
+            let results = req
+                .parameter
+                .into_iter()
+                .map(|p| self.set_all(node, vec![p]))
+                .collect();
+            let _ = self
+                .set
+                .send_response(id, rcl::SetParametersResponse { results });
+            n += 1;
+        }
+        while let Ok(Some((id, req))) = self.set_atomic.receive_request() {
+            let result = self.set_all(node, req.parameter);
+            let _ = self
+                .set_atomic
+                .send_response(id, rcl::SetParametersAtomicallyResponse { result });
+            n += 1;
+        }
+        while let Ok(Some((id, req))) = self.describe.receive_request() {
+            let values = self.describe_many(&req.names);
+            let _ = self
+                .describe
+                .send_response(id, rcl::DescribeParametersResponse { values });
+            n += 1;
+        }
+        n
+    }
+
+    /// The current flat tree, by name.
+    fn flat(&self) -> BTreeMap<String, ParameterValue> {
+        self.live
+            .current()
+            .to_flat()
+            .into_iter()
+            .map(|(k, v)| (k, yaml_to_parameter(&v)))
+            .collect()
+    }
+
+    /// Values of `names` (`NotSet` for an unknown name, as rcl answers).
+    fn values(&self, names: &[String]) -> Vec<ParameterValue> {
+        let flat = self.flat();
+        names
+            .iter()
+            .map(|n| flat.get(n).cloned().unwrap_or(ParameterValue::NotSet))
+            .collect()
+    }
+
+    fn list_response(&self, req: &rcl::ListParametersRequest) -> rcl::ListParametersResponse {
+        let names: Vec<String> = self.flat().into_keys().collect();
+        let (names, prefixes) = list(&names, &req.prefixes, req.depth);
+        rcl::ListParametersResponse {
+            result: rcl::ListParametersResult { names, prefixes },
+        }
+    }
+
+    /// Apply `params` all or nothing; mirror the accepted ones into ros2-client's store
+    /// (which publishes `/parameter_events`).
+    fn set_all(&self, node: &Node, params: Vec<raw::Parameter>) -> raw::SetParametersResult {
+        let changes: Vec<(String, ParameterValue)> = params
+            .into_iter()
+            .map(|p| (p.name, ParameterValue::from(p.value)))
+            .collect();
+        match self.live.apply_all(&changes) {
+            Ok(()) => {
+                for (name, value) in changes {
+                    // the store's validator is LiveParams, which now holds this value:
+                    // it accepts, and the store publishes the event
+                    let _ = node.set_parameter(&name, value);
+                }
+                raw::SetParametersResult {
+                    successful: true,
+                    reason: String::new(),
+                }
+            }
+            Err(reason) => raw::SetParametersResult {
+                successful: false,
+                reason,
+            },
+        }
+    }
+
+    fn describe_many(&self, names: &[String]) -> Vec<raw::ParameterDescriptor> {
+        let flat = self.flat();
+        let ranges = self.live.current().ranges();
+        names
+            .iter()
+            .map(|name| match flat.get(name) {
+                Some(v) => descriptor(
+                    name,
+                    v,
+                    self.descriptions.get(name).map(String::as_str),
+                    ranges.get(name),
+                ),
+                None => raw::ParameterDescriptor {
+                    name: name.clone(),
+                    r#type: 0,
+                    description: "no such parameter".into(),
+                    additional_constraints: String::new(),
+                    read_only: true,
+                    dynamic_typing: false,
+                    floating_point_range: vec![],
+                    integer_range: vec![],
+                },
+            })
+            .collect()
+    }
+}
+
+/// rcl's `ListParameters` rule (rclcpp `list_parameters`): with no prefixes, the names
+/// with fewer than `depth` separators (`depth` 0: all); with prefixes, the names equal
+/// to a prefix or below one within `depth` further levels. `prefixes` of the answer are
+/// the distinct parents of the names returned.
+pub(crate) fn list(all: &[String], prefixes: &[String], depth: u64) -> (Vec<String>, Vec<String>) {
+    let dots = |s: &str| s.matches('.').count() as u64;
+    let mut names = Vec::new();
+    let mut parents = BTreeSet::new();
+    for name in all {
+        let get_all = prefixes.is_empty() && (depth == 0 || dots(name) < depth);
+        let under = prefixes.iter().any(|p| {
+            name == p
+                || name
+                    .strip_prefix(p.as_str())
+                    .and_then(|rest| rest.strip_prefix('.'))
+                    .is_some_and(|rest| depth == 0 || dots(rest) < depth)
+        });
+        if get_all || under {
+            names.push(name.clone());
+            if let Some(i) = name.rfind('.') {
+                parents.insert(name[..i].to_string());
+            }
+        }
+    }
+    (names, parents.into_iter().collect())
+}
+
+/// A parameter's descriptor: its type, description, read-only flag (start-up-only
+/// parameters) and the range its section enforces.
+pub(crate) fn descriptor(
+    name: &str,
+    value: &ParameterValue,
+    description: Option<&str>,
+    range: Option<&Bound>,
+) -> raw::ParameterDescriptor {
+    let read_only = !runtime_settable(name);
+    let mut constraints = Vec::new();
+    if read_only {
+        constraints
+            .push("set at start-up only (--params-file or -p NAME:=VALUE); refused at run time");
+    }
+    let (mut fp, mut int) = (vec![], vec![]);
+    let open_note;
+    if let Some(b) = range {
+        if b.lo_open {
+            open_note = format!("must be greater than {}", b.lo);
+            constraints.push(&open_note);
+        }
+        // ROS ranges are closed and finite: an unbounded end is the largest double
+        let hi = if b.hi.is_finite() { b.hi } else { f64::MAX };
+        match value {
+            ParameterValue::Integer(_) | ParameterValue::IntegerArray(_) => {
+                int.push(raw::IntegerRange {
+                    from_value: b.lo.ceil() as i64,
+                    to_value: if b.hi.is_finite() {
+                        b.hi.floor() as i64
+                    } else {
+                        i64::MAX
+                    },
+                    step: 0,
+                })
+            }
+            _ => fp.push(raw::FloatingPointRange {
+                from_value: b.lo,
+                to_value: hi,
+                step: 0.0,
+            }),
+        }
+    }
+    raw::ParameterDescriptor {
+        name: name.to_string(),
+        r#type: value.to_parameter_type() as u8,
+        description: description.unwrap_or_default().to_string(),
+        additional_constraints: constraints.join("; "),
+        read_only,
+        dynamic_typing: false,
+        floating_point_range: fp,
+        integer_range: int,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    #[test]
+    fn list_follows_rclcpp_prefix_and_depth() {
+        let all = s(&["a", "b.c", "b.d.e", "bb.f"]);
+        assert_eq!(list(&all, &[], 0).0, all);
+        assert_eq!(list(&all, &[], 1).0, s(&["a"]));
+        assert_eq!(list(&all, &[], 2).0, s(&["a", "b.c", "bb.f"]));
+        let (n, p) = list(&all, &s(&["b"]), 0);
+        assert_eq!(n, s(&["b.c", "b.d.e"])); // not "bb.f"
+        assert_eq!(p, s(&["b", "b.d"]));
+        assert_eq!(list(&all, &s(&["b"]), 1).0, s(&["b.c"]));
+    }
+
+    #[test]
+    fn descriptors_carry_range_read_only_and_description() {
+        let b = Bound {
+            lo: 0.1,
+            hi: 10_000.0,
+            lo_open: false,
+        };
+        let d = descriptor(
+            "publish_rate",
+            &ParameterValue::Double(200.0),
+            Some("Hz, femur pose"),
+            Some(&b),
+        );
+        assert!(!d.read_only);
+        assert_eq!(d.r#type, 3);
+        assert_eq!(d.description, "Hz, femur pose");
+        assert_eq!(d.floating_point_range.len(), 1);
+        assert_eq!(d.floating_point_range[0].from_value, 0.1);
+        assert_eq!(d.floating_point_range[0].to_value, 10_000.0);
+        let open = Bound {
+            lo: 0.0,
+            hi: f64::INFINITY,
+            lo_open: true,
+        };
+        let d = descriptor(
+            "contact.mesh_size",
+            &ParameterValue::Double(4e-4),
+            None,
+            Some(&open),
+        );
+        assert!(d.read_only);
+        assert_eq!(d.floating_point_range[0].to_value, f64::MAX);
+        assert!(d.additional_constraints.contains("greater than 0"));
+        assert!(d.additional_constraints.contains("start-up only"));
+    }
+}
