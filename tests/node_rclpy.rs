@@ -329,3 +329,79 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A fresh rclpy client (new process, new participant, new parameter client) gets its
+/// first parameter reply within 1 s, in 20 of 20 tries, with the Fast DDS client
+/// profile the README gives (`launch_scripts/fastdds_client_profile.xml`). Without it
+/// the first request of a client that finds the services at once can be dropped by the
+/// node's DDS stack and comes again at Fast DDS's 3 s heartbeat: those 20 tries are
+/// measured and printed, not asserted.
+#[test]
+fn twenty_fresh_rclpy_clients_each_get_their_first_parameter_reply_within_a_second() {
+    if !netns::test_guard(
+        "twenty_fresh_rclpy_clients_each_get_their_first_parameter_reply_within_a_second",
+    ) {
+        return;
+    }
+    let Some(py) = ros_python() else { return };
+    let domain = "76";
+    let mut child = spawn_node(domain, &["--ros-args", "-p", "contact.mesh_size:=0.0015"]);
+    let lines = stderr_lines(&mut child);
+    let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("tests/python");
+    let profile = root.join("launch_scripts/fastdds_client_profile.xml");
+    let fresh = |profile: Option<&Path>| -> Vec<f64> {
+        (0..20)
+            .map(|_| {
+                let mut cmd = Command::new(&py);
+                cmd.arg(dir.join("rclpy_param_fresh.py"))
+                    .args(["knee_sim", "10"])
+                    .env("ROS_DOMAIN_ID", domain)
+                    .env("PYTHONPATH", &dir)
+                    .env_remove("FASTDDS_DEFAULT_PROFILES_FILE");
+                if let Some(p) = profile {
+                    cmd.env("FASTDDS_DEFAULT_PROFILES_FILE", p);
+                }
+                let o = cmd.output().expect("run the fresh rclpy client");
+                let stdout = String::from_utf8_lossy(&o.stdout);
+                let r: serde_json::Value =
+                    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+                        panic!(
+                            "fresh client printed no report ({e}): {stdout}\n{}",
+                            String::from_utf8_lossy(&o.stderr)
+                        )
+                    });
+                assert_eq!(r["found"], true, "services not found: {r}");
+                assert_eq!(r["value"], 200.0, "{r}");
+                r["reply_s"].as_f64().unwrap_or(f64::INFINITY)
+            })
+            .collect()
+    };
+    let with = fresh(Some(&profile));
+    let without = fresh(None);
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+    assert!(ok, "knee_sim node:\n{}\n{rest}", log.join("\n"));
+    let summary = |r: &[f64]| {
+        let mut s = r.to_vec();
+        s.sort_by(f64::total_cmp);
+        let late = r.iter().filter(|&&x| x > 1.0).count();
+        format!(
+            "median {:.1} ms, max {:.1} ms, {late} of 20 after 1 s",
+            s[10] * 1e3,
+            s[19] * 1e3
+        )
+    };
+    eprintln!(
+        "first replies with the client profile: {}; without: {}",
+        summary(&with),
+        summary(&without)
+    );
+    let late: Vec<f64> = with.iter().copied().filter(|&s| s > 1.0).collect();
+    assert!(
+        late.is_empty(),
+        "first replies later than 1 s with the profile: {late:?} (all: {with:?})"
+    );
+}

@@ -5,8 +5,9 @@ middleware, from the PyPI wheels) drives the real knee_sim node and reads it.
 
 It publishes a gait (flexion 0.3 + 0.2·sin(πt) rad and a 800 N axial load, 100 Hz,
 reliable, stamped with its clock), subscribes to the node's outputs with their
-documented QoS, calls the node's parameter services (list, get, set accepted, set
-refused) and prints JSON with what it measured. Every check that fails is listed in
+documented QoS, calls every one of the node's six parameter services (list, get, get types, set
+accepted and refused, set atomically, describe with descriptions, ranges and read-only
+flags; /parameter_events carries the change) and prints JSON with what it measured. Every check that fails is listed in
 "failures"; the exit status is 0 when there are none. Runs only inside a loopback-only
 network namespace (loopback_only.py).
 """
@@ -21,6 +22,7 @@ import loopback_only  # noqa: F401  (first: refuses outside a loopback-only name
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rcl_interfaces.msg import ParameterEvent, ParameterType
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
@@ -91,6 +93,12 @@ while time.time() - t0 < seconds:
 
 out = {"counts": {k: len(v) for k, v in got.items()}}
 
+# The node on wall time has no /clock endpoint of any type (ros2-client's spinner, not
+# run by the node, would add a builtin_interfaces/msg/Time reader there).
+clock_subs = node.get_subscriptions_info_by_topic("/clock")
+out["clock_subscriptions"] = [i.topic_type for i in clock_subs]
+check(not clock_subs, f"/clock subscriptions without sim time: {out['clock_subscriptions']}")
+
 # Poses: frame, unit quaternion, flexion as the rotation about z, rate, freshness.
 poses = [(w, m) for (w, m) in got["pose"] if w > t0 + 3.0]
 if check(len(poses) > 20, f"poses after 3 s: {len(poses)}"):
@@ -141,6 +149,8 @@ if check(got["diag"], "no diagnostics"):
           f"diagnostics {names}")
 
 # Parameters through rclpy's own client.
+events = []
+node.create_subscription(ParameterEvent, "/parameter_events", events.append, 1000)
 client = AsyncParameterClient(node, "knee_sim")
 if check(client.wait_for_services(timeout_sec=10.0), "parameter services not found"):
     def done(fut, what, timeout=5.0):
@@ -170,6 +180,49 @@ if check(client.wait_for_services(timeout_sec=10.0), "parameter services not fou
         res = r.results[0]
         check(not res.successful and "friction.mu_c" in res.reason,
               f"a negative mu_c must be refused with the key named: {res.reason!r}")
+    r = done(client.get_parameter_types(["friction.mu_c", "friction.model", "nope"]), "types")
+    if r is not None:
+        check(list(r.types) == [ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING,
+                                ParameterType.PARAMETER_NOT_SET], f"types {list(r.types)}")
+    # atomically: a refused member leaves the other unapplied
+    r = done(client.set_parameters_atomically([Parameter("friction.mu_c", value=0.09),
+                                                Parameter("contact.mesh_size", value=0.002)]),
+             "atomic refused")
+    if r is not None:
+        check(not r.result.successful and "contact.mesh_size" in r.result.reason,
+              f"atomic with a start-up-only member: {r.result}")
+    r = done(client.get_parameters(["friction.mu_c"]), "get after refused atomic")
+    if r is not None:
+        check(abs(r.values[0].double_value - 0.08) < 1e-12,
+              f"mu_c after a refused atomic set {r.values[0]}")
+    r = done(client.describe_parameters(["publish_rate", "contact.mesh_size", "friction.mu_c",
+                                         "friction.model"]), "describe")
+    if r is not None and check(len(r.descriptors) == 4, "describe: four descriptors"):
+        d = {x.name: x for x in r.descriptors}
+        rate, mesh, mu, model = (d.get(k) for k in ("publish_rate", "contact.mesh_size",
+                                                   "friction.mu_c", "friction.model"))
+        out["describe"] = {x.name: {"description": x.description, "read_only": x.read_only,
+                                    "range": [[f.from_value, f.to_value]
+                                              for f in x.floating_point_range],
+                                    "constraints": x.additional_constraints}
+                           for x in r.descriptors}
+        check(rate is not None and rate.description.startswith("Hz")
+              and not rate.read_only
+              and [(f.from_value, f.to_value) for f in rate.floating_point_range]
+              == [(0.1, 10000.0)], f"publish_rate descriptor {rate}")
+        check(mesh is not None and mesh.read_only and "m," in mesh.description
+              and len(mesh.floating_point_range) == 1
+              and mesh.type == ParameterType.PARAMETER_DOUBLE, f"mesh_size descriptor {mesh}")
+        check(mu is not None and not mu.read_only and "Coulomb" in mu.description,
+              f"mu_c descriptor {mu}")
+        check(model is not None and "A1" in model.description, f"model descriptor {model}")
+    t = time.time()
+    while time.time() - t < 2.0 and not any(
+            p.name == "friction.mu_c" for e in events for p in e.changed_parameters):
+        rclpy.spin_once(node, timeout_sec=0.05)
+    changed = [p.value.double_value for e in events for p in e.changed_parameters
+               if p.name == "friction.mu_c" and e.node == "/knee_sim"]
+    check(0.08 in changed, f"/parameter_events: friction.mu_c changes {changed}")
 
 out["failures"] = failures
 print(json.dumps(out))
