@@ -345,6 +345,16 @@ def faults_scenario(peer):
     peer.run(1.6, t0, normal, silent=(t_sil, t_sil + 1.6))
     t_back = time.time() - t0
     peer.run(1.2, t0, normal)
+    # A load stamped an hour ahead (off the clock: dropped, counted, logged), then one
+    # 10 s ahead (held) followed by loads on the clock: the held one is cleared, and the
+    # log says it was stamped ahead, not that the clock went back.
+    for ahead in (3600.0, 10.0):
+        ns = time.time_ns() + int(ahead * 1e9)
+        peer.w_load.write(WrenchStamped(
+            header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="tibia"),
+            wrench=Wrench(force=Vector3(x=0.0, y=-500.0, z=0.0), torque=Vector3(x=0.0, y=0.0, z=0.0))))
+        peer.run(0.6, t0, normal)
+    peer.run(0.6, t0, normal)
     end = time.time() + 0.3
     while time.time() < end:
         peer.poll()
@@ -362,7 +372,7 @@ def faults_scenario(peer):
               f"dropped_flexion_jump {last.get('dropped_flexion_jump')} (20 jumps sent)")
         check(int(last["dropped_absurd_force"]) == 1, "dropped_absurd_force")
         check(int(last["dropped_absurd_moment"]) == 1, "dropped_absurd_moment")
-        check(int(last["dropped_off_clock"]) == 1, f"dropped_off_clock {last['dropped_off_clock']}")
+        check(int(last["dropped_off_clock"]) == 2, f"dropped_off_clock {last['dropped_off_clock']} (5 s and +1 h stamps)")
         check(int(last["dropped_stale"]) == 0, f"dropped_stale {last['dropped_stale']}")
         check(int(last.get("dropped_undecodable", -1)) == 1,
               f"dropped_undecodable {last.get('dropped_undecodable')}")
@@ -382,6 +392,15 @@ def faults_scenario(peer):
     check(any(s.level == 40 and "diverged" in s.msg for s in logs), "no rosout ERROR about the divergence")
     check(any(s.level == 30 and "holding" in s.msg for s in logs), "no rosout WARN about holding the input")
     check(all(s.name == "knee_sim" for s in logs), "rosout logger name")
+    off = [s for s in logs if s.level == 30 and "away from the node's clock" in s.msg]
+    check(len(off) >= 2, f"off-clock WARNs {len(off)}: the +1 h stamp must be logged too")
+    check(any(s.level == 30 and "ahead of the clock" in s.msg and "went back" not in s.msg
+              for s in logs), "no rosout WARN naming the load stamped 10 s ahead")
+    check(not any("went back" in s.msg for s in logs), "a load stamped ahead logged as the clock going back")
+    sites = {(s.file, s.line) for s in logs}
+    report["rosout_sites"] = sorted(f"{f}:{n}" for f, n in sites)
+    check(len(sites) >= 3 and not any(f.endswith("log.rs") for f, _ in sites),
+          f"rosout records name the logging call's file and line: {sorted(sites)}")
     # The node kept serving: poses through the silence and after everything.
     poses = g["pose"]
     r_sil = rate_in(poses, t0 + t_sil + 0.35, t0 + t_sil + 1.55)

@@ -183,6 +183,21 @@ pub struct InputBuffer {
     flexion: VecDeque<FlexionKnot>,
     load: VecDeque<LoadSample>,
     counters: InputCounters,
+    /// Per input (flexion, load), the largest clock reading [`InputBuffer::check_stamp`]
+    /// was given since it last cleared that input [s]: tells a clock that went back from
+    /// samples stamped ahead of it.
+    clock_max: [Option<f64>; 2],
+}
+
+/// Why [`InputBuffer::check_stamp`] cleared the held samples of an input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cleared {
+    /// The clock went back by more than [`REWIND`] (a bag replayed again, a reset sim):
+    /// the held samples are from the pass before.
+    ClockWentBack,
+    /// The clock did not go back: the held samples were stamped more than [`REWIND`]
+    /// ahead of it, up to `ahead` [s], and a sample on the clock followed them.
+    HeldAhead { ahead: f64 },
 }
 
 impl InputBuffer {
@@ -203,9 +218,18 @@ impl InputBuffer {
 
     /// Check a sample's stamp `t` against the node's clock `now` (both simulation time
     /// [s]) before it is pushed: more than [`OFF_CLOCK`] apart, it is counted and
-    /// rejected ([`Rejection::OffClock`]). If the held samples of input `which` are from
-    /// before a jump of the clock back ([`REWIND`]), they are cleared first: `Ok(true)`.
-    pub fn check_stamp(&mut self, which: Which, t: f64, now: f64) -> Result<bool, Rejection> {
+    /// rejected ([`Rejection::OffClock`]). If the held samples of input `which` are more
+    /// than [`REWIND`] ahead of the clock and `t` is more than that before them, they are
+    /// cleared first, and the answer says why ([`Cleared`]).
+    pub fn check_stamp(
+        &mut self,
+        which: Which,
+        t: f64,
+        now: f64,
+    ) -> Result<Option<Cleared>, Rejection> {
+        let slot = &mut self.clock_max[which as usize];
+        let clock_max = slot.map_or(now, |m| m.max(now));
+        *slot = Some(clock_max);
         if (t - now).abs() > OFF_CLOCK {
             return Err(self.count(Rejection::OffClock));
         }
@@ -219,9 +243,15 @@ impl InputBuffer {
                     Which::Flexion => self.flexion.clear(),
                     Which::Load => self.load.clear(),
                 }
-                Ok(true)
+                self.clock_max[which as usize] = Some(now);
+                // the clock once came near the held samples: it went back since
+                Ok(Some(if clock_max >= n - REWIND {
+                    Cleared::ClockWentBack
+                } else {
+                    Cleared::HeldAhead { ahead: n - now }
+                }))
             }
-            _ => Ok(false),
+            _ => Ok(None),
         }
     }
 
@@ -551,30 +581,54 @@ mod tests {
         let f = Vector3::new(0.0, -500.0, 0.0);
         for i in 0..=549 {
             let t = i as f64 * 0.01;
-            assert_eq!(b.check_stamp(Which::Flexion, t, t), Ok(false));
+            assert_eq!(b.check_stamp(Which::Flexion, t, t), Ok(None));
             b.push_flexion(t, 0.2).unwrap();
-            assert_eq!(b.check_stamp(Which::Load, t, t), Ok(false));
+            assert_eq!(b.check_stamp(Which::Load, t, t), Ok(None));
             b.push_load(t, f, z).unwrap();
         }
         // Late samples, clock jitter and a small lag are not a jump.
-        assert_eq!(b.check_stamp(Which::Load, 5.3, 5.49), Ok(false));
-        assert_eq!(b.check_stamp(Which::Load, 5.49, 5.0), Ok(false));
+        assert_eq!(b.check_stamp(Which::Load, 5.3, 5.49), Ok(None));
+        assert_eq!(b.check_stamp(Which::Load, 5.49, 5.0), Ok(None));
         // The clock went back to 0 (the physics cleared the inputs), then the input side
         // handled one more load of the old pass: it is held, and the new pass's loads
         // would all be older than it ...
         b.clear();
-        assert_eq!(b.check_stamp(Which::Load, 5.495, 0.0), Ok(false));
+        assert_eq!(b.check_stamp(Which::Load, 5.495, 0.0), Ok(None));
         b.push_load(5.495, f, z).unwrap();
-        assert_eq!(b.check_stamp(Which::Flexion, 0.01, 0.01), Ok(false));
+        assert_eq!(b.check_stamp(Which::Flexion, 0.01, 0.01), Ok(None));
         b.push_flexion(0.01, 0.2).unwrap();
         assert_eq!(b.push_load(0.01, f, z), Err(Rejection::Stale));
         // ... unless the check sees that the held load is ahead of the clock and the new
         // one far before it: the held one is cleared, the new pass goes on.
-        assert_eq!(b.check_stamp(Which::Load, 0.02, 0.02), Ok(true));
+        assert_eq!(
+            b.check_stamp(Which::Load, 0.02, 0.02),
+            Ok(Some(Cleared::ClockWentBack))
+        );
         assert_eq!(b.newest_load(), None);
         assert_eq!(b.newest_flexion(), Some(0.01), "the other input is kept");
         b.push_load(0.02, f, z).unwrap();
         assert_eq!(b.known_until(), Some(0.01));
+    }
+
+    #[test]
+    fn a_sample_stamped_ahead_of_a_steady_clock_is_cleared_as_ahead_not_as_a_clock_jump() {
+        let mut b = InputBuffer::new();
+        let (z, f) = (Vector3::zeros(), Vector3::new(0.0, -500.0, 0.0));
+        for i in 0..300 {
+            let t = i as f64 * 0.01;
+            assert_eq!(b.check_stamp(Which::Load, t, t), Ok(None));
+            b.push_load(t, f, z).unwrap();
+        }
+        // one load stamped 10 s ahead of the clock (within OFF_CLOCK: held) ...
+        assert_eq!(b.check_stamp(Which::Load, 13.0, 3.0), Ok(None));
+        b.push_load(13.0, f, z).unwrap();
+        // ... then loads on the clock again: the clock never went back
+        match b.check_stamp(Which::Load, 3.01, 3.01) {
+            Ok(Some(Cleared::HeldAhead { ahead })) => assert!((ahead - 9.99).abs() < 1e-9),
+            other => panic!("{other:?}"),
+        }
+        b.push_load(3.01, f, z).unwrap();
+        assert_eq!(b.newest_load(), Some(3.01));
     }
 
     #[test]
@@ -584,9 +638,9 @@ mod tests {
         for i in 0..300 {
             let now = i as f64 * 0.01;
             // loads stamped 1.5 s ahead of the clock, flexion on it
-            assert_eq!(b.check_stamp(Which::Load, now + 1.5, now), Ok(false));
+            assert_eq!(b.check_stamp(Which::Load, now + 1.5, now), Ok(None));
             b.push_load(now + 1.5, f, z).unwrap();
-            assert_eq!(b.check_stamp(Which::Flexion, now, now), Ok(false));
+            assert_eq!(b.check_stamp(Which::Flexion, now, now), Ok(None));
             b.push_flexion(now, 0.2).unwrap();
         }
         assert_eq!(b.known_until(), Some(2.99));
@@ -626,8 +680,8 @@ mod tests {
         let w = Which::Load;
         assert_eq!(b.check_stamp(w, 5.0 - now, 0.1), Err(Rejection::OffClock));
         assert_eq!(b.check_stamp(w, 0.1 + 60.5, 0.1), Err(Rejection::OffClock));
-        assert_eq!(b.check_stamp(w, 0.1 - 59.5, 0.1), Ok(false));
-        assert_eq!(b.check_stamp(Which::Flexion, 0.1 + 59.5, 0.1), Ok(false));
+        assert_eq!(b.check_stamp(w, 0.1 - 59.5, 0.1), Ok(None));
+        assert_eq!(b.check_stamp(Which::Flexion, 0.1 + 59.5, 0.1), Ok(None));
         let c = b.counters();
         assert_eq!((c.flexion_accepted, c.load_accepted), (2, 1));
         assert_eq!(c.dropped(Rejection::FlexionJump), 2);

@@ -22,7 +22,7 @@ use super::log::Logger;
 use super::recording::Recording;
 use crate::clock::NodeClock;
 use crate::gait_feed::GaitFeed;
-use crate::input::{InputBuffer, Rejection, Which};
+use crate::input::{Cleared, InputBuffer, Rejection, Which};
 
 /// The input buffer shared with the physics thread, and the condition it waits on.
 pub(crate) struct Inputs {
@@ -96,12 +96,24 @@ impl InputSide {
         };
         let r = self.inputs.lock().check_stamp(which, t, now);
         match r {
-            Ok(false) => return true,
-            Ok(true) => {
+            Ok(None) => return true,
+            Ok(Some(Cleared::ClockWentBack)) => {
                 self.log.info(&format!(
                     "{topic}: a sample at {t:.3} s with the held ones ahead of the clock \
                      ({now:.3} s): the clock went back; held samples cleared"
                 ));
+                return true;
+            }
+            Ok(Some(Cleared::HeldAhead { ahead })) => {
+                self.log.limited(
+                    LogLevel::Warn,
+                    "held_ahead",
+                    &format!(
+                        "{topic}: held samples were stamped up to {ahead:.3} s ahead of the clock \
+                     ({now:.3} s) and this one ({t:.3} s) is on it: the publisher's stamps \
+                     jumped ahead; those held samples cleared"
+                    ),
+                );
                 return true;
             }
             Err(_) => {}
