@@ -92,11 +92,23 @@ fn main() {
     }
 }
 
-/// The `rclpy` variant: the node with the real physics on CPU 0, a real rclpy process
-/// (rmw_fastrtps_cpp, `.venv-ros`, or `$KNEE_SIM_ROS_PYTHON`) on CPU 1 publishing the
-/// inputs and subscribed to every output it has types for
-/// (`benches/rclpy_latency_peer.py`).
+/// The `rclpy` variant: the node with the real physics and a real rclpy process
+/// (rmw_fastrtps_cpp, `.venv-ros`, or `$KNEE_SIM_ROS_PYTHON`) publishing the inputs, in
+/// four runs: the peer subscribed to the pose alone or to every output it has types for
+/// (`benches/rclpy_latency_peer.py`), with the node's threads all on CPU 0 (the peer on
+/// CPU 1) or with `physics_cpu = 0` (the physics thread alone on CPU 0; publishing, DDS
+/// and the peer on CPU 1). The physics' compute capacity of the four says whether
+/// publishing to a heavy subscriber takes time from the physics.
 fn run_rclpy(domain: u16, secs: f64) {
+    for (k, (isolated, pose_only)) in [(false, true), (false, false), (true, true), (true, false)]
+        .into_iter()
+        .enumerate()
+    {
+        run_rclpy_once(domain + k as u16 * 2, secs, isolated, pose_only);
+    }
+}
+
+fn run_rclpy_once(domain: u16, secs: f64, isolated: bool, pose_only: bool) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let py = std::env::var_os("KNEE_SIM_ROS_PYTHON")
         .map(std::path::PathBuf::from)
@@ -116,17 +128,28 @@ fn run_rclpy(domain: u16, secs: f64) {
     cfg.domain_id = domain;
     cfg.stdout_logs = false;
     let stop = cfg.stop.clone();
-    let pinned = pin_to_cpu(0);
+    let placement = if isolated {
+        // the node may use both CPUs; its physics thread takes CPU 0 and moves the rest
+        cfg.physics_cpu = Some(0);
+        pin_to_cpus(&[0, 1]);
+        "physics alone on CPU 0, the node's other threads and the peer on CPU 1"
+    } else if pin_to_cpus(&[0]) {
+        "node on CPU 0, peer on CPU 1"
+    } else {
+        "pinning failed"
+    };
     let node = std::thread::spawn(move || knee_ros::run(cfg, physics));
     // the peer process inherits the spawning thread's CPU
-    let peer_cpu = pinned && pin_to_cpu(1);
+    pin_to_cpus(&[1]);
     std::thread::sleep(Duration::from_millis(500));
-    let out = std::process::Command::new(&py)
-        .arg(root.join("benches/rclpy_latency_peer.py"))
+    let mut cmd = std::process::Command::new(&py);
+    cmd.arg(root.join("benches/rclpy_latency_peer.py"))
         .arg(format!("{secs}"))
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .output()
-        .expect("run the rclpy peer");
+        .env("ROS_DOMAIN_ID", domain.to_string());
+    if pose_only {
+        cmd.arg("--pose-only");
+    }
+    let out = cmd.output().expect("run the rclpy peer");
     stop.store(true, Ordering::SeqCst);
     let summary = node.join().unwrap().expect("node");
     let text = String::from_utf8_lossy(&out.stdout);
@@ -138,8 +161,8 @@ fn run_rclpy(domain: u16, secs: f64) {
         return;
     };
     println!(
-        "[rclpy] real physics, B2, ligaments, h = {mesh_mm} mm; rclpy (rmw_fastrtps_cpp) subscribed to every output; node on CPU 0{}",
-        if peer_cpu { ", peer on CPU 1" } else { " (pinning failed)" }
+        "[rclpy] real physics, B2, ligaments, h = {mesh_mm} mm; rclpy (rmw_fastrtps_cpp) subscribed to {}; {placement}",
+        if pose_only { "the pose alone" } else { "every output" },
     );
     println!(
         "  input -> first pose computed with it: p50 {:.2} ms, p99 {:.2} ms ({} samples, stalls not separated)",
@@ -383,11 +406,18 @@ fn bench_params() -> knee_io::Params {
 
 /// Pin the calling thread (and the threads it spawns from now on) to one CPU.
 fn pin_to_cpu(cpu: usize) -> bool {
+    pin_to_cpus(&[cpu])
+}
+
+/// Restrict the calling thread to `cpus`.
+fn pin_to_cpus(cpus: &[usize]) -> bool {
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it and
     // sched_setaffinity(0, …) reads it for the calling thread.
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
+        for &cpu in cpus {
+            libc::CPU_SET(cpu, &mut set);
+        }
         libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
     }
 }

@@ -3,7 +3,9 @@ rmw_fastrtps_cpp publishes flexion and load at 100 Hz (stamped with the wall clo
 sending) and subscribes to every output whose type has an rclpy wheel: pose, twist,
 /tf, the pressure cloud, friction, diagnostics, the surfaces and the wear map.
 
-    rclpy_latency_peer.py SECONDS
+    rclpy_latency_peer.py SECONDS [--pose-only]
+
+With --pose-only it subscribes to the pose alone (a light client, for comparison).
 
 Prints JSON: for each input after the first second, the latency from sending it to the
 first pose stamped after the previous input's stamp ("computed with it", as the Rust
@@ -29,6 +31,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 seconds = float(sys.argv[1])
+pose_only = "--pose-only" in sys.argv[2:]
 rclpy.init()
 node = rclpy.create_node("latency_peer")
 latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -52,18 +55,19 @@ def on_pose(m):
 
 
 node.create_subscription(PoseStamped, "/knee/femur_pose", on_pose, 100)
-node.create_subscription(TwistStamped, "/knee/femur_twist", count("twist"), 100)
-node.create_subscription(PointCloud2, "/knee/contact_pressure", count("pressure"),
-                         qos_profile_sensor_data)
-node.create_subscription(WrenchStamped, "/knee/friction", count("friction"), 100)
-node.create_subscription(DiagnosticArray, "/diagnostics", count("diagnostics"), 10)
-node.create_subscription(MarkerArray, "/knee/surfaces", count("surfaces"), latched)
-node.create_subscription(PointCloud2, "/knee/wear_map", count("wear_map"), latched)
-try:
-    from tf2_msgs.msg import TFMessage  # not among the wheels found; counted if present
-    node.create_subscription(TFMessage, "/tf", count("tf"), 100)
-except ImportError:
-    pass
+if not pose_only:
+    node.create_subscription(TwistStamped, "/knee/femur_twist", count("twist"), 100)
+    node.create_subscription(PointCloud2, "/knee/contact_pressure", count("pressure"),
+                             qos_profile_sensor_data)
+    node.create_subscription(WrenchStamped, "/knee/friction", count("friction"), 100)
+    node.create_subscription(DiagnosticArray, "/diagnostics", count("diagnostics"), 10)
+    node.create_subscription(MarkerArray, "/knee/surfaces", count("surfaces"), latched)
+    node.create_subscription(PointCloud2, "/knee/wear_map", count("wear_map"), latched)
+    try:
+        from tf2_msgs.msg import TFMessage  # not among the wheels found; counted if present
+        node.create_subscription(TFMessage, "/tf", count("tf"), 100)
+    except ImportError:
+        pass
 
 # discovery first
 t_end = time.time() + 1.0

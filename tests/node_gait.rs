@@ -487,6 +487,39 @@ fn ros_security_enforce_refuses_and_permissive_says_unsecured() {
     assert!(err.contains("runs UNSECURED"), "{err}");
 }
 
+/// `--physics-cpu N`: refused with the reason when the process may not run on N; on a
+/// machine with two CPUs or more, the node says its physics thread has N alone.
+#[test]
+fn physics_cpu_is_refused_when_impossible_and_taken_otherwise() {
+    if !netns::test_guard("physics_cpu_is_refused_when_impossible_and_taken_otherwise") {
+        return;
+    }
+    let run = |cpu: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+            .args(["node", "--gait", "bags/walking.mcap", "--duration", "0.5"])
+            .args(["--physics-cpu", cpu, "-p", "contact.mesh_size:=0.0015"])
+            .env("ROS_DOMAIN_ID", "78")
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("run knee_sim node");
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run("4095");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("physics CPU 4095 is not one this process may run on"),
+        "{err}"
+    );
+    if std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2 {
+        let (code, err) = run("1");
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains("physics thread on CPU 1 alone"), "{err}");
+    }
+}
+
 #[test]
 fn a_node_recording_that_dropped_messages_fails_and_says_how_many() {
     if !netns::test_guard("a_node_recording_that_dropped_messages_fails_and_says_how_many") {

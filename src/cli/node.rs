@@ -45,6 +45,12 @@ pub struct NodeArgs {
     /// time source.
     #[arg(long)]
     pub clock: bool,
+    /// Give the physics thread CPU N alone and move every other thread of the node
+    /// (publishing, subscriptions, parameter services, DDS) to the other CPUs, so that
+    /// publishing and heavy subscribers never slow the physics. Linux; refused if the
+    /// process may not run on N or on no other CPU (see `taskset`).
+    #[arg(long, value_name = "N")]
+    pub physics_cpu: Option<usize>,
     /// A ROS 2 argument block, ended by `--` or the end of the line: -p NAME:=VALUE,
     /// --params-file FILE, -r FROM:=TO, -r __node:=NAME, -r __ns:=/NS, --log-level L.
     #[arg(long = "ros-args", num_args = 0.., allow_hyphen_values = true, value_terminator = "--", value_name = "ARG")]
@@ -131,6 +137,7 @@ impl NodeArgs {
         config.domain_id = domain_id()?;
         config.duration = self.duration;
         config.publish_clock = self.clock;
+        config.physics_cpu = self.physics_cpu;
         config.gait_loop = !self.gait_once;
         config.rosout = ros.rosout.unwrap_or(true);
         config.stdout_logs = ros.stdout.unwrap_or(true);

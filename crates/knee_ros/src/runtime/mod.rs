@@ -17,6 +17,7 @@
 //!   duration, then stops the rest.
 //! * **gait feeder** (`--gait`) — delivers the gait's samples at their time.
 
+mod affinity;
 mod diagnostics;
 mod inputs;
 mod live_params;
@@ -130,6 +131,12 @@ pub struct NodeConfig {
     pub stdout_logs: bool,
     /// Lowest level logged (default info).
     pub log_level: LogLevel,
+    /// Give the physics thread this CPU alone and move every other thread of the process
+    /// (publishing, subscriptions, services, DDS) to the remaining ones, so that
+    /// publishing and subscribers never take time from the physics (default none: the
+    /// scheduler places every thread). Linux only; the process must be allowed on this
+    /// CPU and at least one other.
+    pub physics_cpu: Option<usize>,
 }
 
 impl NodeConfig {
@@ -150,6 +157,7 @@ impl NodeConfig {
             rosout: true,
             stdout_logs: true,
             log_level: LogLevel::Info,
+            physics_cpu: None,
         }
     }
 }
@@ -469,6 +477,9 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
             "use_sim_time:=true follows /clock; it cannot also publish /clock".into(),
         ));
     }
+    if let Some(c) = config.physics_cpu {
+        affinity::check(c).map_err(NodeError::Config)?;
+    }
     let names = Names::new(&config.namespace, &config.node_name, &config.remaps)
         .map_err(NodeError::Config)?;
     let (dp, net_note) = participant(config.domain_id, params.localhost_only)?;
@@ -586,7 +597,20 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         state_topic: names.topic("knee"),
     };
     let p = params.clone();
-    let phys_thread = spawn("physics", move || physics_thread(physics, shared, p))?;
+    let (cpu, plog) = (config.physics_cpu, log.clone());
+    let phys_thread = spawn("physics", move || {
+        if let Some(c) = cpu {
+            match affinity::isolate_calling_thread(c) {
+                Ok(rest) => plog.info(&format!(
+                    "physics thread on CPU {c} alone; the node's other threads on CPUs {rest:?}"
+                )),
+                Err(e) => plog.warn(&format!(
+                    "physics_cpu {c}: {e}; the physics shares the CPUs"
+                )),
+            }
+        }
+        physics_thread(physics, shared, p)
+    })?;
 
     wait_for_stop(
         &config,
