@@ -14,20 +14,31 @@ network, pass --allow-network.
 
 `.venv-ros` comes from launch_scripts/setup_ros_venv.sh (rclpy on rmw_fastrtps_cpp from
 the PyPI wheels); a sourced ROS 2 install works the same. Use the node's ROS_DOMAIN_ID.
+
+Unless FASTDDS_DEFAULT_PROFILES_FILE is already set, it uses
+launch_scripts/fastdds_client_profile.xml (a 0.1 s writer heartbeat), with which a
+fresh process's first parameter call is answered within a second even when its first
+request is dropped by the node's DDS stack (see that file).
 """
 
 import argparse
 import math
+import os
 import time
 
-import rclpy
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import qos_profile_sensor_data
+# before rclpy loads Fast DDS
+os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE",
+                      os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                   "fastdds_client_profile.xml"))
 
-from geometry_msgs.msg import PoseStamped, WrenchStamped
-from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Float64
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
 
 
 def other_interfaces():
