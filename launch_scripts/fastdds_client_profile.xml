@@ -5,9 +5,9 @@
 
   A client process that starts, finds the node's services at once and calls them at
   once (`ros2 param get`, a fresh rclpy tool) can send its first request before the
-  node's DDS stack (rustdds) has matched the client's new request writer; rustdds drops
-  the sample, and Fast DDS sends it again only at its writer's next periodic heartbeat,
-  3 s by default. With this profile the client's writers send that heartbeat every
+  node's DDS stack (rustdds 0.15) has matched the client's new request writer; rustdds
+  drops the sample, and the ACKNACK it sends on matching (bitmap base 1) makes Fast DDS
+  restart its writer's periodic heartbeat, 3 s by default, instead of sending again. With this profile the client's writers send that heartbeat every
   0.1 s, so such a first reply comes about 0.1 s late instead of 3 s. It changes nothing
   else (the writers' ROS QoS still comes from the client's code).
 -->
