@@ -2,10 +2,12 @@
 //! PyPI wheels that `launch_scripts/setup_ros_venv.sh` installs into `.venv-ros`) drives
 //! the real `knee_sim node` and reads it (`tests/python/rclpy_peer.py`): it publishes
 //! the gait, receives pose, twist, the pressure cloud, friction, diagnostics and the
-//! implant surfaces, and calls the parameter services through rclpy's own
-//! `AsyncParameterClient` (list, get, set, a refused set). The checks on content,
-//! rates, latency and replies are in the script; this test runs both in the
-//! loopback-only namespace and reports what the script measured.
+//! implant surfaces, and calls all six parameter services through rclpy's own
+//! `AsyncParameterClient`. Further tests: the colcon-built message types, fresh
+//! clients' first parameter replies, and rclpy as the `/clock` of a namespaced,
+//! remapped node on sim time. The checks on content, rates, latency and replies are in
+//! the scripts; these tests run them in the loopback-only namespace and report what the
+//! scripts measured.
 //!
 //! The interpreter is `$KNEE_SIM_ROS_PYTHON`, default `.venv-ros/bin/python`; without
 //! it the test says so and passes, unless `CI=true`, where it fails.
@@ -408,5 +410,62 @@ fn twenty_fresh_rclpy_clients_each_get_their_first_parameter_reply_within_a_seco
     assert!(
         late.is_empty(),
         "first replies later than 1 s with the profile: {late:?} (all: {with:?})"
+    );
+}
+
+/// rclpy is the time source (`/clock`) of a node started with `use_sim_time:=true`, a
+/// namespace and a remapped load topic (relative, as rcl matches it), and drives and
+/// reads it under those names (`tests/python/rclpy_sim_peer.py`): poses stamped in the
+/// published sim time and following the flexion at their stamp, the remapped
+/// subscription, `/clock` read as `rosgraph_msgs/msg/Clock` only, and the namespaced
+/// parameter services.
+#[test]
+fn rclpy_clock_drives_a_namespaced_remapped_node_on_sim_time() {
+    if !netns::test_guard("rclpy_clock_drives_a_namespaced_remapped_node_on_sim_time") {
+        return;
+    }
+    let Some(py) = ros_python() else { return };
+    let domain = "80";
+    let mut child = spawn_node(
+        domain,
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/left",
+            "-r",
+            "knee/femur_load:=/gait/load",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "contact.mesh_size:=0.0015",
+        ],
+    );
+    let lines = stderr_lines(&mut child);
+    let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python");
+    let o = Command::new(&py)
+        .arg(dir.join("rclpy_sim_peer.py"))
+        .args(["8", "/left", "/gait/load"])
+        .env("ROS_DOMAIN_ID", domain)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .expect("run the rclpy sim-time peer");
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+    let log = format!("{}\n{rest}", log.join("\n"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "rclpy sim peer printed no report ({e}): {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    eprintln!("rclpy sim peer: {report}");
+    assert!(ok, "knee_sim node:\n{log}");
+    assert_eq!(
+        report["failures"],
+        serde_json::json!([]),
+        "{report}\nnode log:\n{log}"
     );
 }
