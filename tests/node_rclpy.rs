@@ -152,7 +152,8 @@ fn close(a: f64, b: f64) -> bool {
 /// and `/knee/wear` with the generated `knee_sim_msgs` types, and to `/tf` with a
 /// `tf2_msgs/TFMessage` generated from its .msg (no wheel of tf2_msgs exists), and every
 /// message it decodes equals, field by field, the one the node recorded with the same
-/// stamp.
+/// stamp. The transient-local `/knee/wear_map` cloud it receives is the recorded one,
+/// byte for byte.
 #[test]
 fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
     if !netns::test_guard("rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs") {
@@ -328,6 +329,33 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
             (0..4).all(|k| close(f(&v["rotation"][k]), [q.x, q.y, q.z, q.w][k])),
             "{v}"
         );
+    }
+    // /knee/wear_map: the recorded cloud of its stamp, byte for byte (FNV-1a of the data)
+    use knee_io::msgs::sensor_msgs::PointCloud2;
+    let fnv1a = |d: &[u8]| {
+        d.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    };
+    let maps: std::collections::HashMap<_, PointCloud2> = recorded
+        .iter()
+        .filter(|m| m.topic() == "/knee/wear_map")
+        .map(|m| m.decode::<PointCloud2>().unwrap())
+        .map(|c| (stamp(&c.header), c))
+        .collect();
+    let rm = got["wear_map"].as_array().unwrap();
+    assert!(!rm.is_empty(), "rclpy received no wear map\n{log}");
+    for v in rm {
+        let c = maps
+            .get(&json_stamp(v))
+            .unwrap_or_else(|| panic!("no recorded /knee/wear_map at {:?}", json_stamp(v)));
+        let names: Vec<&str> = c.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(v["fields"], serde_json::json!(names), "{v}");
+        assert_eq!(v["width"].as_u64(), Some(c.width as u64), "{v}");
+        assert_eq!(v["point_step"].as_u64(), Some(c.point_step as u64), "{v}");
+        assert_eq!(v["bytes"].as_u64(), Some(c.data.len() as u64), "{v}");
+        assert_eq!(v["fnv1a"].as_u64(), Some(fnv1a(&c.data)), "{v}");
+        assert!(c.width > 0, "an empty wear map");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

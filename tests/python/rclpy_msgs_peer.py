@@ -1,7 +1,8 @@
 """rclpy with the colcon-built knee_sim_msgs (launch_scripts/build_msgs.sh): subscribes to
 /knee/contact (knee_sim_msgs/msg/ContactState), /knee/wear (WearState) and /tf
 (tf2_msgs/msg/TFMessage, generated there too: no wheel of it exists) with the generated
-Python types for SECONDS and on until a wear state has come (at most MAX_SECONDS), and
+Python types, and /knee/wear_map (sensor_msgs/PointCloud2, transient-local), for SECONDS
+and on until a wear state and a wear map have come (at most MAX_SECONDS), and
 prints every message received as JSON on stdout (the Rust test compares them with the
 node's own recording).
 
@@ -16,6 +17,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from knee_sim_msgs.msg import ContactState, WearState
+from sensor_msgs.msg import PointCloud2
 from tf2_msgs.msg import TFMessage
 
 
@@ -57,7 +59,7 @@ def main():
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )
-    out = {"contact": [], "wear": [], "tf": [], "types": []}
+    out = {"contact": [], "wear": [], "tf": [], "wear_map": [], "types": []}
 
     def on_contact(m):
         out["contact"].append(
@@ -87,13 +89,35 @@ def main():
                 }
             )
 
+    def on_wear_map(m):
+        h = 0xCBF29CE484222325  # FNV-1a, 64 bit, over the point data
+        for b in bytes(m.data):
+            h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+        out["wear_map"].append(
+            {
+                "header": header(m.header),
+                "width": m.width,
+                "height": m.height,
+                "point_step": m.point_step,
+                "fields": [f.name for f in m.fields],
+                "bytes": len(m.data),
+                "fnv1a": h,
+            }
+        )
+
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    node.create_subscription(PointCloud2, "/knee/wear_map", on_wear_map, latched)
     node.create_subscription(TFMessage, "/tf", on_tf, QoSProfile(depth=100))
     node.create_subscription(ContactState, "/knee/contact", on_contact, qos)
     node.create_subscription(WearState, "/knee/wear", on_wear, qos)
     start = time.monotonic()
     while True:
         waited = time.monotonic() - start
-        if waited >= longest or (waited >= seconds and out["wear"]):
+        if waited >= longest or (waited >= seconds and out["wear"] and out["wear_map"]):
             break
         rclpy.spin_once(node, timeout_sec=0.1)
     out["types"] = sorted(
