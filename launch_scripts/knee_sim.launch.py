@@ -4,6 +4,7 @@
     ros2 launch launch_scripts/knee_sim.launch.py params_file:=params/default.yaml \
         flexion_topic:=/opensim/knee_angle load_topic:=/opensim/femur_load \
         namespace:=/left node_name:=knee_sim use_sim_time:=false extra_args:="--duration 60"
+    ros2 launch launch_scripts/knee_sim.launch.py rviz:=true   # and RViz 2 with its view
 
 Runs `knee_sim node --ros-args --params-file F -r __node:=N -r __ns:=NS -r FROM:=TO ... --`
 as a process (the node is a plain executable, not an ament package). The binary is
@@ -13,9 +14,13 @@ A params file applies by node name: with node_name:=X its section must be `X:` o
 (the bundled files under params/ name `knee_sim`).
 """
 
+import os
+
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
+
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _node(context):
@@ -35,7 +40,11 @@ def _node(context):
     for rule in get("remaps").split():
         cmd += ["-r", rule]
     cmd += ["--"]
-    return [ExecuteProcess(cmd=cmd, output="screen", name=get("node_name"))]
+    procs = [ExecuteProcess(cmd=cmd, output="screen", name=get("node_name"))]
+    if get("rviz").lower() in ("true", "1", "yes"):
+        config = get("rviz_config") or os.path.join(HERE, "rviz", "knee_sim.rviz")
+        procs.append(ExecuteProcess(cmd=["rviz2", "-d", config], output="screen", name="rviz2"))
+    return procs
 
 
 def generate_launch_description():
@@ -50,6 +59,8 @@ def generate_launch_description():
         ("pose_topic", "knee/femur_pose", "output: geometry_msgs/PoseStamped"),
         ("remaps", "", "more remapping rules FROM:=TO, space separated"),
         ("extra_args", "", "arguments of `knee_sim node` (e.g. --gait bags/walking.mcap --duration 10)"),
+        ("rviz", "false", "also start rviz2 with the view of launch_scripts/rviz/knee_sim.rviz"),
+        ("rviz_config", "", "another .rviz file for rviz:=true"),
     ]
     return LaunchDescription(
         [DeclareLaunchArgument(n, default_value=d, description=h) for n, d, h in args]

@@ -71,3 +71,154 @@ fn launch_file_command_runs_the_node_with_its_names_and_remaps() {
     );
     assert!(log.contains("duration of 1 s reached"), "{log}");
 }
+
+/// `rviz:=true` adds `rviz2 -d launch_scripts/rviz/knee_sim.rviz` beside the node (or the
+/// file `rviz_config:=` names); by default the launch file starts the node alone.
+#[test]
+fn rviz_true_starts_rviz2_with_the_shipped_view() {
+    let Some(py) = python() else { return };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cmds = |args: &[&str]| -> Vec<Vec<String>> {
+        let out = Command::new(&py)
+            .arg(root.join("tests/python/launch_cmd.py"))
+            .arg("--all")
+            .arg(root.join("launch_scripts/knee_sim.launch.py"))
+            .args(args)
+            .env("PYTHONPATH", root.join("tests/python/fake_launch"))
+            .env("PYTHONDONTWRITEBYTECODE", "1")
+            .output()
+            .expect("run launch_cmd.py");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("JSON command lines")
+    };
+    let plain = cmds(&[]);
+    assert_eq!(plain.len(), 1, "{plain:?}");
+    assert_eq!(plain[0][1], "node");
+    let with = cmds(&["rviz:=true"]);
+    assert_eq!(with.len(), 2, "{with:?}");
+    let view = root.join("launch_scripts/rviz/knee_sim.rviz");
+    assert_eq!(with[1], ["rviz2", "-d", view.to_str().unwrap()]);
+    assert!(view.is_file());
+    let other = cmds(&["rviz:=true", "rviz_config:=/tmp/mine.rviz"]);
+    assert_eq!(other[1], ["rviz2", "-d", "/tmp/mine.rviz"]);
+}
+
+/// The shipped RViz view shows what the node publishes, as it publishes it: its fixed
+/// frame is the parent frame of the recorded `/tf`; every display's topic is an output
+/// of the topic table with the message type the display class takes; a transient-local
+/// topic is read transient-local (a volatile reader would miss the surfaces, sent once)
+/// and a volatile one volatile (a transient-local reader does not match a volatile
+/// writer); every colour channel is a field of the clouds a `simulate` run records.
+#[test]
+fn the_rviz_view_names_the_node_s_frames_topics_qos_and_fields() {
+    use knee_io::msgs::sensor_msgs::PointCloud2;
+    use knee_io::msgs::tf2_msgs::TFMessage;
+    use knee_io::msgs::RosMessage;
+    use knee_io::qos::Durability;
+    use knee_io::topics::{self, Direction, Topic, TopicVisitor};
+
+    struct Table(Vec<(&'static str, String, Durability, Direction)>);
+    impl TopicVisitor for Table {
+        fn visit<M: RosMessage>(&mut self, t: &'static Topic<M>) {
+            self.0
+                .push((t.name, M::type_name(), t.qos.durability, t.direction));
+        }
+    }
+    let mut table = Table(Vec::new());
+    topics::visit(&mut table);
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("launch_scripts/rviz/knee_sim.rviz")).unwrap();
+    let view: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text).expect("the .rviz is YAML");
+    let vm = &view["Visualization Manager"];
+    let fixed = vm["Global Options"]["Fixed Frame"].as_str().unwrap();
+
+    // a short offline run: its /tf and clouds are what the node publishes
+    let dir = support::scratch("launch", "rviz");
+    let mcap = dir.join("run.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .args([
+            "simulate",
+            "--cycles",
+            "1",
+            "-q",
+            "-p",
+            "contact.mesh_size:=0.0015",
+        ])
+        .arg("--out")
+        .arg(&mcap)
+        .status()
+        .expect("run knee_sim simulate");
+    assert!(st.success());
+    let recorded = knee_io::record::Reader::open(&mcap)
+        .unwrap()
+        .collect::<knee_io::Result<Vec<_>>>()
+        .unwrap();
+    let tf = recorded
+        .iter()
+        .find(|m| m.topic() == "/tf")
+        .map(|m| m.decode::<TFMessage>().unwrap())
+        .expect("a recorded /tf");
+    assert_eq!(fixed, tf.transforms[0].header.frame_id, "fixed frame");
+    let fields_of = |topic: &str| -> Vec<String> {
+        recorded
+            .iter()
+            .filter(|m| m.topic() == topic)
+            .map(|m| m.decode::<PointCloud2>().unwrap())
+            .find(|c| c.width > 0)
+            .unwrap_or_else(|| panic!("no non-empty {topic} recorded"))
+            .fields
+            .iter()
+            .map(|f| f.name.clone())
+            .collect()
+    };
+
+    let displays = vm["Displays"].as_sequence().unwrap();
+    let classes: Vec<&str> = displays
+        .iter()
+        .filter_map(|d| d["Class"].as_str())
+        .collect();
+    assert!(classes.contains(&"rviz_default_plugins/TF"), "{classes:?}");
+    let mut shown = Vec::new();
+    for d in displays.iter().filter(|d| d.get("Topic").is_some()) {
+        let class = d["Class"].as_str().unwrap();
+        let topic = d["Topic"]["Value"].as_str().unwrap();
+        let (_, ty, durability, direction) = table
+            .0
+            .iter()
+            .find(|t| t.0 == topic)
+            .unwrap_or_else(|| panic!("{topic} is not a topic of the node"));
+        assert_eq!(*direction, Direction::Output, "{topic}");
+        let want = match class {
+            "rviz_default_plugins/MarkerArray" => "visualization_msgs/msg/MarkerArray",
+            "rviz_default_plugins/PointCloud2" => "sensor_msgs/msg/PointCloud2",
+            other => panic!("display class {other} not checked here"),
+        };
+        assert_eq!(ty, want, "{topic} shown by {class}");
+        let reads = d["Topic"]["Durability Policy"].as_str().unwrap();
+        let offered = match durability {
+            Durability::TransientLocal => "Transient Local",
+            Durability::Volatile => "Volatile",
+        };
+        assert_eq!(reads, offered, "{topic} durability");
+        if class == "rviz_default_plugins/PointCloud2" {
+            let channel = d["Channel Name"].as_str().unwrap();
+            let fields = fields_of(topic);
+            assert!(
+                fields.iter().any(|f| f == channel),
+                "{topic}: colour channel {channel} not among {fields:?}"
+            );
+        }
+        shown.push(topic);
+    }
+    shown.sort_unstable();
+    assert_eq!(
+        shown,
+        ["/knee/contact_pressure", "/knee/surfaces", "/knee/wear_map"]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
