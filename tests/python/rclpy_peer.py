@@ -180,6 +180,16 @@ if check(client.wait_for_services(timeout_sec=10.0), "parameter services not fou
         res = r.results[0]
         check(not res.successful and "friction.mu_c" in res.reason,
               f"a negative mu_c must be refused with the key named: {res.reason!r}")
+    # an integer for a double parameter (`ros2 param set /knee_sim pressure_rate 40`)
+    # is taken as that double, and stays a double
+    r = done(client.set_parameters([Parameter("pressure_rate", value=40)]), "set integer")
+    if r is not None:
+        check(r.results[0].successful, f"set pressure_rate 40: {r.results[0].reason}")
+    r = done(client.get_parameters(["pressure_rate"]), "get after integer set")
+    if r is not None:
+        v = r.values[0]
+        check(v.type == ParameterType.PARAMETER_DOUBLE and v.double_value == 40.0,
+              f"pressure_rate after an integer set: {v}")
     r = done(client.get_parameter_types(["friction.mu_c", "friction.model", "nope"]), "types")
     if r is not None:
         check(list(r.types) == [ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING,
@@ -223,6 +233,10 @@ if check(client.wait_for_services(timeout_sec=10.0), "parameter services not fou
     changed = [p.value.double_value for e in events for p in e.changed_parameters
                if p.name == "friction.mu_c" and e.node == "/knee_sim"]
     check(0.08 in changed, f"/parameter_events: friction.mu_c changes {changed}")
+    rates = [(p.value.type, p.value.double_value) for e in events for p in e.changed_parameters
+             if p.name == "pressure_rate" and e.node == "/knee_sim"]
+    check((ParameterType.PARAMETER_DOUBLE, 40.0) in rates,
+          f"/parameter_events: pressure_rate changes {rates}")
 
 out["failures"] = failures
 print(json.dumps(out))

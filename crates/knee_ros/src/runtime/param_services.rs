@@ -181,7 +181,12 @@ impl ParamServices {
             .collect();
         match self.live.apply_all(&changes) {
             Ok(()) => {
+                // the value as the tree now holds it, in the parameter's own type (an
+                // integer 0 given for a double parameter is the double 0.0, as
+                // get_parameters then answers)
+                let flat = self.flat();
                 for (name, value) in changes {
+                    let value = flat.get(&name).cloned().unwrap_or(value);
                     // the store's validator is LiveParams, which now holds this value:
                     // it accepts, and the store publishes the event
                     let _ = node.set_parameter(&name, value);
@@ -273,12 +278,16 @@ pub(crate) fn descriptor(
             open_note = format!("must be greater than {}", b.lo);
             constraints.push(&open_note);
         }
-        // ROS ranges are closed and finite: an unbounded end is the largest double
-        let hi = if b.hi.is_finite() { b.hi } else { f64::MAX };
+        // ROS ranges are closed and finite: an unbounded end is the largest number
         match value {
             ParameterValue::Integer(_) | ParameterValue::IntegerArray(_) => {
                 int.push(raw::IntegerRange {
-                    from_value: b.lo.ceil() as i64,
+                    // the smallest integer allowed: above an open bound, at a closed one
+                    from_value: match (b.lo.is_finite(), b.lo_open) {
+                        (false, _) => i64::MIN,
+                        (true, true) => b.lo.floor() as i64 + 1,
+                        (true, false) => b.lo.ceil() as i64,
+                    },
                     to_value: if b.hi.is_finite() {
                         b.hi.floor() as i64
                     } else {
@@ -288,8 +297,8 @@ pub(crate) fn descriptor(
                 })
             }
             _ => fp.push(raw::FloatingPointRange {
-                from_value: b.lo,
-                to_value: hi,
+                from_value: if b.lo.is_finite() { b.lo } else { -f64::MAX },
+                to_value: if b.hi.is_finite() { b.hi } else { f64::MAX },
                 step: 0.0,
             }),
         }
@@ -360,5 +369,28 @@ mod tests {
         assert_eq!(d.floating_point_range[0].to_value, f64::MAX);
         assert!(d.additional_constraints.contains("greater than 0"));
         assert!(d.additional_constraints.contains("start-up only"));
+        // an integer above an open bound of 0 starts at 1; unbounded ends are the
+        // largest numbers of their type
+        let d = descriptor(
+            "study.max_cycles",
+            &ParameterValue::Integer(6),
+            None,
+            Some(&open),
+        );
+        assert_eq!(d.integer_range[0].from_value, 1);
+        assert_eq!(d.integer_range[0].to_value, i64::MAX);
+        assert!(d.floating_point_range.is_empty());
+        let any = Bound {
+            lo: f64::NEG_INFINITY,
+            hi: 2.5,
+            lo_open: false,
+        };
+        let d = descriptor("x", &ParameterValue::Double(0.0), None, Some(&any));
+        assert_eq!(d.floating_point_range[0].from_value, -f64::MAX);
+        let d = descriptor("n", &ParameterValue::Integer(0), None, Some(&any));
+        assert_eq!(
+            (d.integer_range[0].from_value, d.integer_range[0].to_value),
+            (i64::MIN, 2)
+        );
     }
 }
