@@ -222,3 +222,51 @@ fn the_rviz_view_names_the_node_s_frames_topics_qos_and_fields() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shipped Foxglove layout (`launch_scripts/foxglove/knee_sim.json`) against a real
+/// node recording, read by the independent MCAP readers (`mcap`, `mcap-ros2-support`;
+/// `tests/python/check_foxglove_layout.py`): every panel placed and configured, every
+/// topic recorded with a type its panel shows, every plotted path a number in the
+/// recorded messages, colour fields and frames those of the recorded clouds and /tf.
+/// Opens a DDS participant (the node): runs in the loopback-only namespace.
+#[test]
+fn the_foxglove_layout_reads_a_real_node_recording() {
+    if !netns::test_guard("the_foxglove_layout_reads_a_real_node_recording") {
+        return;
+    }
+    let Some(py) = python() else { return };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = support::scratch("launch", "foxglove");
+    let mcap = dir.join("run.mcap");
+    // one gait cycle of the bag (5.5 s) and a little more: a wear state and a wear map
+    let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
+        .args(["node", "--gait", "bags/walking.mcap", "--duration", "6.5"])
+        .arg("--record")
+        .arg(&mcap)
+        .args(["--ros-args", "-p", "contact.mesh_size:=0.0015", "--"])
+        .env("ROS_DOMAIN_ID", "81")
+        .current_dir(root)
+        .output()
+        .expect("run knee_sim node");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let o = Command::new(&py)
+        .arg(root.join("tests/python/check_foxglove_layout.py"))
+        .arg(root.join("launch_scripts/foxglove/knee_sim.json"))
+        .arg(&mcap)
+        .output()
+        .expect("run check_foxglove_layout.py");
+    let report = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{report}");
+    assert!(
+        o.status.success(),
+        "{report}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_str(report.trim()).unwrap();
+    assert!(r["checked"].as_u64().unwrap() >= 25, "{r}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
