@@ -40,6 +40,30 @@ fn ros_python() -> Option<PathBuf> {
     None
 }
 
+/// The JSON report a peer script printed on stdout (panics with its output if none).
+fn report_of(o: &std::process::Output, what: &str) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "{what} printed no report ({e}): {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
+}
+
+/// Stop the node with SIGINT and wait for it: whether it ended cleanly, and its whole
+/// log (`head`, what was read before, then the rest).
+fn stop_node(
+    child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    head: &[String],
+) -> (bool, String) {
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
+    (ok, format!("{}\n{rest}", head.join("\n")))
+}
+
 #[test]
 fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
     if !netns::test_guard(
@@ -68,17 +92,8 @@ fn rclpy_on_fastrtps_drives_the_node_reads_every_output_and_sets_parameters() {
         .env("ROS_DOMAIN_ID", domain)
         .output()
         .expect("run launch_scripts/rclpy_drive.py");
-    // SAFETY: kill(2) on our own child's pid.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
-    let log = format!("{}\n{rest}", log.join("\n"));
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
-        panic!(
-            "rclpy peer printed no report ({e}): {stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        )
-    });
+    let (ok, log) = stop_node(child, lines, &log);
+    let report = report_of(&o, "rclpy peer");
     eprintln!("rclpy peer: {report}");
     assert!(ok, "knee_sim node:\n{log}");
     assert_eq!(
@@ -191,18 +206,9 @@ fn rclpy_decodes_contact_and_wear_with_the_colcon_built_knee_sim_msgs() {
         .env("ROS_DOMAIN_ID", domain)
         .output()
         .expect("run the rclpy msgs peer");
-    // SAFETY: kill(2) on our own child's pid.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
-    let log = format!("{}\n{rest}", log.join("\n"));
+    let (ok, log) = stop_node(child, lines, &log);
     assert!(ok, "knee_sim node:\n{log}");
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let got: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
-        panic!(
-            "the rclpy peer printed no report ({e}): {stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        )
-    });
+    let got = report_of(&o, "the rclpy msgs peer");
     assert_eq!(
         got["types"],
         serde_json::json!([
@@ -399,14 +405,7 @@ fn twenty_fresh_rclpy_clients_each_get_their_first_parameter_reply_within_a_seco
                     cmd.env("FASTDDS_DEFAULT_PROFILES_FILE", p);
                 }
                 let o = cmd.output().expect("run the fresh rclpy client");
-                let stdout = String::from_utf8_lossy(&o.stdout);
-                let r: serde_json::Value =
-                    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
-                        panic!(
-                            "fresh client printed no report ({e}): {stdout}\n{}",
-                            String::from_utf8_lossy(&o.stderr)
-                        )
-                    });
+                let r = report_of(&o, "fresh client");
                 assert_eq!(r["found"], true, "services not found: {r}");
                 assert_eq!(r["value"], 200.0, "{r}");
                 r["reply_s"].as_f64().unwrap_or(f64::INFINITY)
@@ -415,10 +414,8 @@ fn twenty_fresh_rclpy_clients_each_get_their_first_parameter_reply_within_a_seco
     };
     let with = fresh(Some(&profile));
     let without = fresh(None);
-    // SAFETY: kill(2) on our own child's pid.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
-    assert!(ok, "knee_sim node:\n{}\n{rest}", log.join("\n"));
+    let (ok, log) = stop_node(child, lines, &log);
+    assert!(ok, "knee_sim node:\n{log}");
     let summary = |r: &[f64]| {
         let mut s = r.to_vec();
         s.sort_by(f64::total_cmp);
@@ -478,17 +475,8 @@ fn rclpy_clock_drives_a_namespaced_remapped_node_on_sim_time() {
         .env("PYTHONPATH", &dir)
         .output()
         .expect("run the rclpy sim-time peer");
-    // SAFETY: kill(2) on our own child's pid.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let (ok, rest) = finish(child, lines, Duration::from_secs(60));
-    let log = format!("{}\n{rest}", log.join("\n"));
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
-        panic!(
-            "rclpy sim peer printed no report ({e}): {stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        )
-    });
+    let (ok, log) = stop_node(child, lines, &log);
+    let report = report_of(&o, "rclpy sim peer");
     eprintln!("rclpy sim peer: {report}");
     assert!(ok, "knee_sim node:\n{log}");
     assert_eq!(
