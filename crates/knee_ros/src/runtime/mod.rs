@@ -460,8 +460,10 @@ fn wait_for_stop(
             log.error("use_sim_time cannot change while the node runs; restart the node to change it (value restored)");
             let _ = node.set_parameter("use_sim_time", sim_time_param.clone());
         }
+        // parameter requests wait at most this long: a reply within ~10 ms, and the
+        // main thread wakes no more often than it did before it served them
         services.poll(node);
-        thread::sleep(Duration::from_millis(5));
+        thread::sleep(Duration::from_millis(10));
     }
 }
 
