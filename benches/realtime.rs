@@ -6,11 +6,14 @@
 //!     cargo bench --bench realtime -- --reps 5 --h 0.4
 //!     cargo bench --bench realtime -- --gc6       # the bundled GC6 implant as well
 //!     cargo bench --bench realtime -- --friction B2,lugre,dahl --h 0.4   # friction laws side by side
+//!     cargo bench --bench realtime -- --threads 1,2 --h 0.4,0.2        # one and two threads
 //!
 //! For each h the model is built once, the femur settled on the insert and one cycle run
 //! as warm-up (so the contact lists and caches are in their steady regime); then one
 //! cycle (1.1 s of simulated time) is timed `--reps` times from the state the previous
-//! repetition left. Printed per h: the median and the range of the real-time factor
+//! repetition left. With `--threads 1,2` the repetitions alternate between the thread
+//! counts on the same simulation (its results do not depend on them), and a last row
+//! gives the ratio of the medians. Printed per h: the median and the range of the real-time factor
 //! (simulated s / wall s), evaluations of the right-hand side per simulated second, and
 //! µs per evaluation (median repetition). The machine is shared: the median is the
 //! figure to quote, and the load average is printed with it. Pin to one core with
@@ -28,6 +31,7 @@ fn main() {
     let mut sizes = vec![0.6, 0.4, 0.2];
     let mut implants = vec![ImplantKind::Builtin];
     let mut frictions = vec!["B2".to_string()];
+    let mut threads = vec![1usize];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -45,6 +49,12 @@ fn main() {
                     .map(|v| v.split(',').map(str::to_string).collect())
                     .unwrap_or(frictions)
             }
+            "--threads" => {
+                threads = args
+                    .next()
+                    .map(|v| v.split(',').filter_map(|s| s.parse().ok()).collect())
+                    .unwrap_or(threads)
+            }
             _ => {} // cargo bench passes --bench
         }
     }
@@ -57,8 +67,8 @@ fn main() {
             .collect::<Vec<_>>()
             .join(" ")
     );
-    println!("| implant | friction | h | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| implant | friction | h | threads | real-time factor (median, range) | evaluations per simulated s | µs per evaluation | nodes |");
+    println!("|---|---|---|---|---|---|---|---|");
     let cases: Vec<(ImplantKind, f64, String)> = implants
         .iter()
         .flat_map(|i| sizes.iter().map(move |h| (*i, *h)))
@@ -84,28 +94,51 @@ fn main() {
         sim.rest_on_insert(&gait).expect("rest");
         let t0 = sim.state.t;
         sim.advance_to(&gait, t0 + cycle).expect("warm-up cycle");
-        let mut runs: Vec<(f64, f64, u64)> = Vec::new(); // (rtf, wall, evaluations)
+        // (rtf, wall, evaluations) per thread count
+        let mut runs: Vec<Vec<(f64, f64, u64)>> = vec![Vec::new(); threads.len()];
         for _ in 0..reps {
-            let e0 = sim.stats().evaluations;
-            let t = sim.state.t;
-            let w = Instant::now();
-            sim.advance_to(&gait, t + cycle).expect("cycle");
-            let wall = w.elapsed().as_secs_f64();
-            runs.push((cycle / wall, wall, sim.stats().evaluations - e0));
+            for (k, &n) in threads.iter().enumerate() {
+                if let Err(e) = sim.set_threads(n) {
+                    eprintln!("realtime: --threads {n}: {e}");
+                    std::process::exit(2);
+                }
+                let e0 = sim.stats().evaluations;
+                let t = sim.state.t;
+                let w = Instant::now();
+                sim.advance_to(&gait, t + cycle).expect("cycle");
+                let wall = w.elapsed().as_secs_f64();
+                runs[k].push((cycle / wall, wall, sim.stats().evaluations - e0));
+            }
         }
-        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (rtf, wall, evals) = runs[runs.len() / 2];
-        println!(
-            "| {} | {friction} | {h} mm | {rtf:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | {} |",
-            match implant {
-                ImplantKind::Builtin => "built-in",
-                ImplantKind::Gc6Dm => "gc6_dm",
-            },
-            runs[0].0,
-            runs[runs.len() - 1].0,
-            evals as f64 / cycle,
-            wall / evals as f64 * 1e6,
-            sim.wear_nodes.len()
-        );
+        let name = match implant {
+            ImplantKind::Builtin => "built-in",
+            ImplantKind::Gc6Dm => "gc6_dm",
+        };
+        let mut medians = Vec::new();
+        for (runs, n) in runs.iter_mut().zip(&threads) {
+            runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (rtf, wall, evals) = runs[runs.len() / 2];
+            medians.push(rtf);
+            println!(
+                "| {name} | {friction} | {h} mm | {n} | {rtf:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | {} |",
+                runs[0].0,
+                runs[runs.len() - 1].0,
+                evals as f64 / cycle,
+                wall / evals as f64 * 1e6,
+                sim.wear_nodes.len()
+            );
+        }
+        if threads.len() > 1 {
+            let ratios: Vec<String> = medians[1..]
+                .iter()
+                .zip(&threads[1..])
+                .map(|(m, n)| format!("{n} threads: {:.2}×", m / medians[0]))
+                .collect();
+            println!(
+                "| {name} | {friction} | {h} mm | ratio of medians to {} thread(s) | {} | | | |",
+                threads[0],
+                ratios.join(", ")
+            );
+        }
     }
 }

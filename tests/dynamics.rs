@@ -274,3 +274,78 @@ fn low_friction_gait_is_periodic_and_its_condyles_carry_the_applied_peak() {
         "sum of condyle peaks {total:.0} N against {applied:.0} N applied"
     );
 }
+
+/// The state, wear accumulators, bristles, contacts and detection counters of `sim`
+/// as bits, for comparing runs exactly.
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let mut v: Vec<u64> = vec![sim.state.t.to_bits()];
+    v.extend(sim.state.y.iter().map(|x| x.to_bits()));
+    for a in &sim.state.wear {
+        for x in [
+            a.sliding,
+            a.pressure_sliding,
+            a.work,
+            a.work_cos2,
+            a.work_sin2,
+            a.contact_time,
+        ] {
+            v.push(x.to_bits());
+        }
+    }
+    for z in &sim.state.bristle {
+        v.extend(z.iter().map(|x| x.to_bits()));
+    }
+    let contact = sim.contact.as_ref().unwrap();
+    for c in contact.contacts() {
+        v.push(c.index as u64);
+        v.extend(c.traction.iter().map(|x| x.to_bits()));
+        v.push(c.pressure.to_bits());
+    }
+    let d = contact.detection_stats().unwrap();
+    v.extend([
+        d.evaluations,
+        d.full_passes,
+        d.band_rebuilds,
+        d.exact_queries,
+        d.nodes_tested,
+    ]);
+    v
+}
+
+#[test]
+fn two_threads_give_bit_identical_results_to_one() {
+    // h = 0.5 mm: the node lists (≈ 2,000) are long enough to be split; B2 and LuGre
+    // (whose per-contact bristle rates must stay in the contacts' order)
+    for friction in [ModelName::B2, ModelName::LuGre] {
+        let mut p = Params::default();
+        p.contact.mesh_size = 0.0005;
+        p.friction.model = friction;
+        let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
+        let run = |threads: usize| {
+            let mut sim = Simulation::from_params(&p).unwrap();
+            assert_eq!(sim.set_threads(threads).unwrap(), threads);
+            sim.rest_on_insert(&gait).unwrap();
+            // through the stance peak (0.16 s), where both condyles carry load
+            sim.advance_to(&gait, sim.state.t + 0.2).unwrap();
+            let d = sim.contact.as_ref().unwrap().detection_stats().unwrap();
+            assert!(d.band_rebuilds > 0 && d.full_passes > 0, "{d:?}");
+            assert!(sim.contact.as_ref().unwrap().contacts().len() > 100);
+            fingerprint(&sim)
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.len(), two.len(), "{friction:?}");
+        let first = one.iter().zip(&two).position(|(a, b)| a != b);
+        assert!(first.is_none(), "{friction:?}: differs at entry {first:?}");
+    }
+}
+
+#[test]
+fn a_thread_count_other_than_one_or_two_is_refused_naming_the_allowed_values() {
+    let mut p = Params::default();
+    p.contact.mesh_size = 0.002;
+    let mut sim = Simulation::from_params(&p).unwrap();
+    let e = sim.set_threads(3).unwrap_err().to_string();
+    assert!(e.contains("threads") && e.contains("1 and 2"), "{e}");
+    assert_eq!(sim.set_threads(2).unwrap(), 2);
+    assert_eq!(sim.set_threads(1).unwrap(), 1);
+}

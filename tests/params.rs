@@ -340,3 +340,38 @@ fn endless_or_huge_inputs_are_refused_at_their_size_limit() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn simulate_threads_takes_one_or_two_and_the_summary_says_which() {
+    let (code, err) = simulate_status(&["--threads", "3", "--cycles", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--threads") && err.contains("1..=2"), "{err}");
+    let dir = std::env::temp_dir().join(format!("knee_threads_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut summaries = Vec::new();
+    for n in ["1", "2"] {
+        let out = dir.join(format!("t{n}.json"));
+        let (code, err) = simulate_status(&[
+            "--threads",
+            n,
+            "--cycles",
+            "1",
+            "-p",
+            "contact.mesh_size:=0.0008",
+            "-p",
+            "gait.cycle_duration:=0.3",
+            "--summary",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(v["threads"].as_u64(), Some(n.parse().unwrap()));
+        summaries.push(v);
+    }
+    // the physics is the same bit for bit: peaks, wear and detection counters
+    for key in ["peak", "wear", "detection", "steps"] {
+        assert_eq!(summaries[0][key], summaries[1][key], "{key}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

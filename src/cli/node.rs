@@ -59,6 +59,14 @@ pub struct NodeArgs {
     /// process may not run on N or on no other CPU (see `taskset`).
     #[arg(long, value_name = "N")]
     pub physics_cpu: Option<usize>,
+    /// Threads for the physics: 1, or 2 to give half of the contact detection and one
+    /// condyle's pressures and friction to a second thread (bit-identical results,
+    /// ≈ 1.5× the compute capacity at h = 0.4 mm when a core is free for it). Default:
+    /// 2 when the node may run on 3 or more CPUs (one each for the physics, its second
+    /// thread, and publishing with DDS), else 1. With --physics-cpu the second thread
+    /// runs on the other CPUs.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub physics_threads: Option<u8>,
     /// A ROS 2 argument block, ended by `--` or the end of the line: -p NAME:=VALUE,
     /// --params-file FILE, -r FROM:=TO, -r __node:=NAME, -r __ns:=/NS, --log-level L.
     #[arg(long = "ros-args", num_args = 0.., allow_hyphen_values = true, value_terminator = "--", value_name = "ARG")]
@@ -165,7 +173,14 @@ impl NodeArgs {
                 &names.topic(topics::FEMUR_LOAD.node_name()),
             )?);
         }
-        let physics = Box::new(DriverPhysics::new(&params.sim, config.gait.as_ref())?);
+        let mut physics = Box::new(DriverPhysics::new(&params.sim, config.gait.as_ref())?);
+        let threads = match self.physics_threads {
+            Some(n) => n as usize,
+            // a core for each of the physics' two threads and one for the rest
+            None if std::thread::available_parallelism().is_ok_and(|n| n.get() >= 3) => 2,
+            None => 1,
+        };
+        physics.set_threads(threads)?;
         if let Some(r) = &self.record {
             let opts = RecordOptions::from(&params.record).bag_dir(self.bag_dir);
             config.record = Some(Recorder::create(r, opts)?);

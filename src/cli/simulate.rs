@@ -30,8 +30,9 @@ use super::{ParamArgs, UsageError};
     watch it in the Foxglove app: Open connection → Foxglove WebSocket →
     ws://127.0.0.1:8765 (layout: launch_scripts/foxglove/knee_sim_live.json)
   knee_sim simulate --foxglove-mcap view.mcap --out run.mcap
+  knee_sim simulate -p contact.mesh_size:=0.0002 --threads 2
 
-The summary holds real_time_factor, sim_time_s, wall_time_s, nodes, mesh_size_m,
+The summary holds real_time_factor, threads, sim_time_s, wall_time_s, nodes, mesh_size_m,
 steps.accepted/rejected, peak.* (N, Pa), wear.<i|ii|iii>.* (mm/Mc, mm³/Mc) of the last
 cycle, and per cycle the peaks and the trajectory change from the previous cycle (m, rad)
 that shows whether the motion reached steady state.")]
@@ -73,6 +74,12 @@ pub struct SimulateArgs {
     /// time). Default: as fast as the machine allows.
     #[arg(long, value_name = "FACTOR")]
     pub rate: Option<f64>,
+    /// Threads for the one simulation: 1, or 2 to give half of the contact detection and
+    /// one condyle's pressures and friction to a second thread. The results are
+    /// bit-identical; two threads pay from h ≈ 0.5 mm down (≈ 1.5× at 0.4 mm, ≈ 1.6× at
+    /// 0.2 mm when both cores are free; `cargo bench --bench realtime -- --threads 1,2`).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub threads: u8,
 }
 
 /// What an offline run records at a sample: the messages of the topic table for the
@@ -170,6 +177,7 @@ impl SimulateArgs {
         let gait = self.source.load(&params)?;
         let cycle = cycle_period(Some(&gait), &params.sim.gait);
         let mut sim = Simulation::from_params(&params.sim)?;
+        sim.set_threads(self.threads as usize)?;
         for w in &sim.warnings {
             eprintln!("warning: {w}");
         }
@@ -267,6 +275,7 @@ impl SimulateArgs {
         }
         let mut summary = summary_json(&params, &driver, &gait, sim_s, wall_s, &result);
         if let Some(obj) = summary.as_object_mut() {
+            obj.insert("threads".into(), json!(self.threads));
             if let Some(st) = &stats {
                 obj.insert(
                     "record".into(),

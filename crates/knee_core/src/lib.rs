@@ -47,6 +47,7 @@ pub mod integrator;
 pub mod kinematics;
 pub mod ligament;
 pub mod limits;
+pub mod parallel;
 pub mod params;
 pub mod restraint;
 pub mod sim;

@@ -64,6 +64,11 @@ pub trait NodePhysics: Send {
     fn warnings(&self) -> Vec<String> {
         Vec::new()
     }
+
+    /// Threads the physics runs on (logged at start).
+    fn threads(&self) -> usize {
+        1
+    }
 }
 
 /// Mesh sizes the `coarsen` overrun policy steps through [m].
@@ -85,6 +90,8 @@ pub struct DriverPhysics {
     initial: [f64; DIM],
     /// Settle the femur on the insert under the first input of the next increment.
     needs_rest: bool,
+    /// Threads of the simulation (1 or 2), kept when the mesh is coarsened.
+    threads: usize,
 }
 
 impl DriverPhysics {
@@ -105,7 +112,17 @@ impl DriverPhysics {
             surfaces,
             initial,
             needs_rest: true,
+            threads: 1,
         })
+    }
+
+    /// Run the simulation on `threads` threads (1 or 2, bit-identical results; see
+    /// [`Simulation::set_threads`]). The second thread is started here and inherits the
+    /// calling thread's CPUs. Returns the count in use.
+    pub fn set_threads(&mut self, threads: usize) -> knee_core::Result<usize> {
+        let n = self.driver.sim.set_threads(threads)?;
+        self.threads = n;
+        Ok(n)
     }
 
     /// The driver inside.
@@ -173,9 +190,12 @@ impl NodePhysics for DriverPhysics {
         };
         let mut p = self.params.clone();
         p.contact.mesh_size = next;
-        let Ok(fresh) = Simulation::from_params(&p) else {
+        let Ok(mut fresh) = Simulation::from_params(&p) else {
             return false;
         };
+        if fresh.set_threads(self.threads).is_err() {
+            return false;
+        }
         self.driver.replace_simulation(fresh);
         self.params = p;
         true
@@ -187,6 +207,10 @@ impl NodePhysics for DriverPhysics {
 
     fn mesh_size(&self) -> f64 {
         self.params.contact.mesh_size
+    }
+
+    fn threads(&self) -> usize {
+        self.threads
     }
 
     fn surfaces(&self) -> Vec<Surface> {

@@ -126,6 +126,7 @@ use crate::anatomy::{Condyle, KneeSide};
 use crate::error::{Error, Result};
 use crate::geometry::{BearingGrid, GeometryParams, Implant, Mesh};
 use crate::kinematics;
+use crate::parallel::Worker;
 use crate::params::{check, Section};
 
 pub use heightmap::{HeightMap, MapOptions};
@@ -447,19 +448,48 @@ struct Band {
     soa: simd::Soa,
 }
 
+/// A node with D ≤ 0: (node, D, outward normal in the femur frame).
+type Hit = (u32, f64, Vector3<f64>);
+
+/// What one thread's scan of a part of a node list produces.
+#[derive(Debug, Default)]
+struct ScanOut {
+    /// The kernel's depths of the part.
+    depth: simd::Depths,
+    /// The part's nodes with D ≤ 0, in list order.
+    hits: Vec<Hit>,
+    /// Exact distance queries made.
+    queries: u64,
+}
+
 /// Mutable per-simulation state of the contact: coherence lists and buffers, reused
-/// without allocation once warm. One per thread / simulation.
-#[derive(Debug, Clone, Default)]
+/// without allocation once warm, and the optional second thread. One per simulation.
+#[derive(Debug, Default)]
 pub struct ContactScratch {
     bands: [Band; LEVELS],
-    /// (node, D, outward normal in the femur frame) of nodes with D ≤ 0.
-    hits: Vec<(u32, f64, Vector3<f64>)>,
+    /// The scan's output on the calling thread; its hits are the evaluation's.
+    out: ScanOut,
     contacts: Vec<NodeContact>,
     list: Vec<u32>,
     next: [Vec<u32>; LEVELS],
     next_dist: [Vec<f32>; LEVELS],
-    depth32: simd::Depths,
     stats: DetectionStats,
+    /// The second thread ([`ContactScratch::set_threads`]) and its outputs, merged
+    /// into the ones above after each split.
+    worker: Option<Worker>,
+    aux: Box<Aux>,
+}
+
+/// The second thread's outputs, on cache lines of their own: the vectors' lengths
+/// change with every node, and sharing a line with the first thread's would make the
+/// two cores trade it back and forth (measured: no gain from the second thread).
+#[derive(Debug, Default)]
+#[repr(align(128))]
+struct Aux {
+    out: ScanOut,
+    next: [Vec<u32>; LEVELS],
+    next_dist: [Vec<f32>; LEVELS],
+    contacts: Vec<NodeContact>,
 }
 
 impl ContactScratch {
@@ -478,7 +508,40 @@ impl ContactScratch {
             b.valid = false;
         }
     }
+
+    /// Evaluate on `threads` threads: 1 (the default) or 2. With 2, a worker thread
+    /// ([`crate::parallel::Worker`]) takes half of every node list's scan and the lateral
+    /// condyle's pressures and friction ([`ContactModel::evaluate_pair`]); the results are
+    /// bit-identical to one thread's. Other counts are refused.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        match threads {
+            1 => self.worker = None,
+            2 => {
+                if self.worker.is_none() {
+                    self.worker = Some(Worker::start("knee_sim-contact").map_err(|e| {
+                        Error::param("threads", format!("cannot start the second thread: {e}"))
+                    })?);
+                }
+            }
+            n => {
+                return Err(Error::param(
+                    "threads",
+                    format!("{n}: allowed values are 1 and 2"),
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// Threads the evaluation runs on (1 or 2).
+    pub fn threads(&self) -> usize {
+        1 + self.worker.is_some() as usize
+    }
 }
+
+/// Lists shorter than this are scanned on one thread even with two: the hand-over
+/// (≈ 1 µs) would cost more than half the scan saves.
+const PARALLEL_MIN_NODES: usize = 512;
 
 /// Per-condyle femoral height maps with the femur-frame z range each covers.
 #[derive(Debug, Clone)]
@@ -859,7 +922,7 @@ impl ContactModel {
             let mut m = f64::INFINITY;
             if let Some(maps) = &self.maps {
                 self.kernel
-                    .depths(maps, &self.grid, &all, &self.soa, st, buf);
+                    .depths(maps, &self.grid, &all, &self.soa, 0..all.len(), st, buf);
                 for (i, d) in buf.d.iter().take(all.len()).enumerate() {
                     if !d.is_nan() && !precise {
                         m = m.min(*d as f64);
@@ -928,7 +991,15 @@ impl ContactModel {
             } else {
                 kernel
             };
-            k.depths(maps, &self.grid, &all, &self.soa, state, &mut out);
+            k.depths(
+                maps,
+                &self.grid,
+                &all,
+                &self.soa,
+                0..all.len(),
+                state,
+                &mut out,
+            );
             out.d.truncate(all.len());
         }
         out.d
@@ -959,17 +1030,90 @@ impl ContactModel {
         friction: &mut F,
     ) -> ContactResult {
         let tested = self.detect(state, scratch);
-        let mut res = self.pressures(state, scratch, relaxed);
-        self.friction(state, scratch, &mut res, friction);
-        res.nodes_tested = tested;
+        let (hits, contacts) = (&scratch.out.hits, &mut scratch.contacts);
+        let split = self.medial_hits(hits);
+        contacts.clear();
+        contacts.reserve(hits.len());
+        let mut res = ContactResult::default();
+        for (c, part) in [(0, &hits[..split]), (1, &hits[split..])] {
+            res.condyles[c] = self.condyle_pass(state, part, relaxed, contacts, friction);
+        }
+        Self::finish(&mut res, contacts.len(), tested);
         res
+    }
+
+    /// [`ContactModel::evaluate_with`] with one friction stage per condyle (medial,
+    /// lateral): on a scratch with two threads the lateral condyle's pressures and
+    /// friction run on the second one. Each stage sees its condyle's contacts in the
+    /// order the single-stage evaluation would pass them, and the result is
+    /// bit-identical to it.
+    pub fn evaluate_pair<F: FrictionStage + Send + ?Sized>(
+        &self,
+        state: &FemurState,
+        scratch: &mut ContactScratch,
+        relaxed: &[f64],
+        stages: [&mut F; 2],
+    ) -> ContactResult {
+        let tested = self.detect(state, scratch);
+        let ContactScratch {
+            out,
+            contacts,
+            aux,
+            worker,
+            ..
+        } = scratch;
+        let aux_contacts = &mut aux.contacts;
+        let hits = &out.hits;
+        let split = self.medial_hits(hits);
+        let (medial, lateral) = hits.split_at(split);
+        let [sm, sl] = stages;
+        contacts.clear();
+        contacts.reserve(hits.len());
+        let mut res = ContactResult::default();
+        match worker {
+            Some(w) if !medial.is_empty() && !lateral.is_empty() => {
+                aux_contacts.clear();
+                let mut lat = CondyleSummary::default();
+                let med = w.join(
+                    || self.condyle_pass(state, medial, relaxed, contacts, sm),
+                    || lat = self.condyle_pass(state, lateral, relaxed, aux_contacts, sl),
+                );
+                contacts.extend_from_slice(aux_contacts);
+                res.condyles = [med, lat];
+            }
+            _ => {
+                res.condyles[0] = self.condyle_pass(state, medial, relaxed, contacts, sm);
+                res.condyles[1] = self.condyle_pass(state, lateral, relaxed, contacts, sl);
+            }
+        }
+        Self::finish(&mut res, contacts.len(), tested);
+        res
+    }
+
+    /// How many of `hits` (medial first, as every list is) are medial.
+    fn medial_hits(&self, hits: &[Hit]) -> usize {
+        let medial = |h: &Hit| self.grid.nodes[h.0 as usize].condyle == Condyle::Medial;
+        let split = hits.partition_point(medial);
+        debug_assert!(hits[split..].iter().all(|h| !medial(h)));
+        split
+    }
+
+    /// The totals of the two condyles' resultants.
+    fn finish(res: &mut ContactResult, in_contact: usize, tested: usize) {
+        let [a, b] = &res.condyles;
+        res.force = a.force + b.force;
+        res.moment = a.moment + b.moment;
+        res.friction_force = a.friction_force + b.friction_force;
+        res.friction_moment = a.friction_moment + b.friction_moment;
+        res.nodes_in_contact = in_contact;
+        res.nodes_tested = tested;
     }
 
     /// Stage 1: the nodes with D ≤ 0 (into the scratch). Returns the number of nodes
     /// tested.
     pub fn detect(&self, state: &FemurState, s: &mut ContactScratch) -> usize {
         s.stats.evaluations += 1;
-        s.hits.clear();
+        s.out.hits.clear();
         let (x, r) = (state.position, state.rotation);
         let level = if self.coherence {
             (0..LEVELS).find_map(|k| {
@@ -989,7 +1133,7 @@ impl ContactModel {
             Some((0, delta)) => {
                 let mut band = std::mem::take(&mut s.bands[0]);
                 let cache = Some((band.dist.as_mut_slice(), delta));
-                self.scan(
+                self.scan_all(
                     state,
                     &band.nodes,
                     &band.soa,
@@ -1012,7 +1156,7 @@ impl ContactModel {
                 }
                 let cache = Some((band.dist.as_mut_slice(), delta));
                 let w = self.widths[k - 1];
-                self.scan(
+                self.scan_all(
                     state,
                     &band.nodes,
                     &band.soa,
@@ -1049,7 +1193,7 @@ impl ContactModel {
                         d.clear();
                     }
                     let w = self.widths[LEVELS - 1];
-                    self.scan(
+                    self.scan_all(
                         state,
                         &list,
                         soa,
@@ -1063,7 +1207,7 @@ impl ContactModel {
                         self.set_band(&mut s.bands[j], &mut next[j], &mut next_d[j], state);
                     }
                 } else {
-                    self.scan(state, &list, soa, None, 0.0, &mut [], &mut [], s);
+                    self.scan_all(state, &list, soa, None, 0.0, &mut [], &mut [], s);
                 }
                 let n = list.len();
                 s.list = list;
@@ -1111,21 +1255,88 @@ impl ContactModel {
         b.valid = true;
     }
 
-    /// Evaluate D for `nodes` (D ≤ `threshold` matters): push each node into `into[j]`
-    /// (and its distance into `into_d[j]`) if D ≤ `widths[j]`, and the hits (D ≤ 0) into
-    /// the scratch. `cache`: the nodes' distances when their list was built and the
-    /// motion bound since.
+    /// [`Self::scan`] of the whole of `nodes` into the scratch: on a scratch with two
+    /// threads, a long list is scanned in two halves at once, and the second half's
+    /// lists, hits and counters are appended to the first's, which gives exactly what
+    /// one scan of the whole list gives (every node's result depends on that node
+    /// alone, and the order is kept).
+    #[allow(clippy::too_many_arguments)]
+    fn scan_all(
+        &self,
+        state: &FemurState,
+        nodes: &[u32],
+        soa: &simd::Soa,
+        cache: Option<(&mut [f32], f64)>,
+        threshold: f64,
+        into: &mut [Vec<u32>],
+        into_d: &mut [Vec<f32>],
+        s: &mut ContactScratch,
+    ) {
+        let n = nodes.len();
+        let ContactScratch {
+            out,
+            aux,
+            worker,
+            stats,
+            ..
+        } = s;
+        let Aux {
+            out: aux,
+            next: aux_next,
+            next_dist: aux_next_dist,
+            ..
+        } = &mut **aux;
+        match worker {
+            Some(w) if n >= PARALLEL_MIN_NODES => {
+                // a multiple of 8: the kernel's lanes fall as in one pass
+                let mid = (n / 2) & !7;
+                let (c0, c1) = match cache {
+                    Some((d, delta)) => {
+                        let (a, b) = d.split_at_mut(mid);
+                        (Some((a, delta)), Some((b, delta)))
+                    }
+                    None => (None, None),
+                };
+                let levels = into.len();
+                let (an, ad) = (&mut aux_next[..levels], &mut aux_next_dist[..levels]);
+                for (l, d) in an.iter_mut().zip(ad.iter_mut()) {
+                    l.clear();
+                    d.clear();
+                }
+                aux.hits.clear();
+                w.join(
+                    || self.scan(state, nodes, soa, 0..mid, c0, threshold, into, into_d, out),
+                    || self.scan(state, nodes, soa, mid..n, c1, threshold, an, ad, aux),
+                );
+                for (l, a) in into.iter_mut().zip(an.iter()) {
+                    l.extend_from_slice(a);
+                }
+                for (l, a) in into_d.iter_mut().zip(ad.iter()) {
+                    l.extend_from_slice(a);
+                }
+                out.hits.extend_from_slice(&aux.hits);
+            }
+            _ => self.scan(state, nodes, soa, 0..n, cache, threshold, into, into_d, out),
+        }
+        stats.exact_queries += std::mem::take(&mut out.queries) + std::mem::take(&mut aux.queries);
+    }
+
+    /// Evaluate D for the entries `part` of `nodes` (D ≤ `threshold` matters): push each
+    /// node into `into[j]` (and its distance into `into_d[j]`) if D ≤ `widths[j]`, and
+    /// the hits (D ≤ 0) into `out`. `cache`: the part's distances when their list was
+    /// built (entry `k` of `nodes` at `k − part.start`) and the motion bound since.
     #[allow(clippy::too_many_arguments)]
     fn scan(
         &self,
         state: &FemurState,
         nodes: &[u32],
         soa: &simd::Soa,
+        part: std::ops::Range<usize>,
         mut cache: Option<(&mut [f32], f64)>,
         threshold: f64,
         into: &mut [Vec<u32>],
         into_d: &mut [Vec<f32>],
-        s: &mut ContactScratch,
+        out: &mut ScanOut,
     ) {
         let widths = self.widths;
         // inlined: called for every node that may matter (~2,000 per evaluation)
@@ -1136,7 +1347,7 @@ impl ContactModel {
             widths: &[f64; LEVELS],
             i: u32,
             d: f64,
-            hits: &mut Vec<(u32, f64, Vector3<f64>)>,
+            hits: &mut Vec<Hit>,
             n: Option<Vector3<f64>>,
         ) {
             for ((list, dl), w) in into.iter_mut().zip(into_d.iter_mut()).zip(widths) {
@@ -1151,17 +1362,21 @@ impl ContactModel {
                 }
             }
         }
-        let mut record = |i: u32, d: f64, hits: &mut Vec<(u32, f64, Vector3<f64>)>, n| {
+        let mut record = |i: u32, d: f64, hits: &mut Vec<Hit>, n| {
             record_into(into, into_d, &widths, i, d, hits, n)
         };
         match &self.maps {
             Some(maps) => {
                 // fast path: the kernel's f32 depths, refined in f64 near contact
-                let mut depth = std::mem::take(&mut s.depth32);
+                let ScanOut {
+                    depth,
+                    hits,
+                    queries,
+                } = out;
                 self.kernel
-                    .depths(maps, &self.grid, nodes, soa, state, &mut depth);
-                for (k, &i) in nodes.iter().enumerate() {
-                    let d32 = depth.d[k];
+                    .depths(maps, &self.grid, nodes, soa, part.clone(), state, depth);
+                for (o, &i) in nodes[part].iter().enumerate() {
+                    let d32 = depth.d[o];
                     if d32.is_nan() {
                         // the map cannot say: the coarse bound of the unsigned distance
                         // first. Beyond max_penetration the node cannot be inside, so the
@@ -1171,12 +1386,12 @@ impl ContactModel {
                         if let Some((dist, delta)) = cache.as_ref() {
                             // the distance cannot have dropped by more than δ since (the
                             // slack covers a first-order map value recorded at the build)
-                            let lo = dist[k] as f64 - delta - BAND_SLACK;
+                            let lo = dist[o] as f64 - delta - BAND_SLACK;
                             if lo > want {
                                 continue;
                             }
                             if lo > BAND_SLACK {
-                                record(i, lo, &mut s.hits, None);
+                                record(i, lo, hits, None);
                                 continue;
                             }
                         }
@@ -1191,7 +1406,7 @@ impl ContactModel {
                         let known = if lb > cap {
                             lb
                         } else if lb > self.max_penetration {
-                            record(i, lb, &mut s.hits, None);
+                            record(i, lb, hits, None);
                             lb
                         } else {
                             // nearer: a bound that proves the node outside spares the
@@ -1200,13 +1415,13 @@ impl ContactModel {
                             if ob > want {
                                 ob
                             } else if ob > BAND_SLACK {
-                                record(i, ob, &mut s.hits, None);
+                                record(i, ob, hits, None);
                                 ob
                             } else {
-                                match self.exact_distance(&p, threshold, &mut s.stats) {
+                                match self.exact_distance(&p, threshold, queries) {
                                     Ok((d, n)) => {
                                         if d <= threshold {
-                                            record(i, d, &mut s.hits, Some(n));
+                                            record(i, d, hits, Some(n));
                                         }
                                         d
                                     }
@@ -1215,8 +1430,8 @@ impl ContactModel {
                             }
                         };
                         if let Some((dist, delta)) = cache.as_mut() {
-                            let v = ((known - *delta - 1e-9) as f32).max(dist[k]);
-                            dist[k] = v;
+                            let v = ((known - *delta - 1e-9) as f32).max(dist[o]);
+                            dist[o] = v;
                         }
                         continue;
                     }
@@ -1224,7 +1439,7 @@ impl ContactModel {
                     if d > BAND_SLACK {
                         // clearly apart: band membership from the first-order depth
                         if d <= threshold {
-                            record(i, d, &mut s.hits, None);
+                            record(i, d, hits, None);
                         }
                         continue;
                     }
@@ -1233,36 +1448,35 @@ impl ContactModel {
                     // refined map depth, else the exact one
                     let node = &self.grid.nodes[i as usize];
                     let map = maps.maps[node.condyle.index()].as_ref();
-                    let g = depth.g[k] as f64;
+                    let g = depth.g[o] as f64;
                     if let Some(m) = map {
                         if g > 0.0 && m.first_order_error(d, g) < heightmap::REFINE_BELOW {
                             let n = Vector3::new(
-                                depth.nx[k] as f64,
-                                depth.ny[k] as f64,
-                                depth.nz[k] as f64,
+                                depth.nx[o] as f64,
+                                depth.ny[o] as f64,
+                                depth.nz[o] as f64,
                             );
-                            record(i, d, &mut s.hits, Some(n));
+                            record(i, d, hits, Some(n));
                             continue;
                         }
                     }
                     let p = state.to_femur(&node.position);
                     match map.and_then(|m| m.query(&p)) {
-                        Some((d, n)) => record(i, d, &mut s.hits, Some(n)),
+                        Some((d, n)) => record(i, d, hits, Some(n)),
                         None => {
                             if let Some((d, n)) =
-                                self.exact_for(i, state, threshold.max(0.0), &mut s.stats)
+                                self.exact_for(i, state, threshold.max(0.0), queries)
                             {
-                                record(i, d, &mut s.hits, Some(n));
+                                record(i, d, hits, Some(n));
                             }
                         }
                     }
                 }
-                s.depth32 = depth;
             }
             None => {
-                for &i in nodes {
-                    if let Some((d, n)) = self.exact_for(i, state, threshold, &mut s.stats) {
-                        record(i, d, &mut s.hits, Some(n));
+                for &i in &nodes[part] {
+                    if let Some((d, n)) = self.exact_for(i, state, threshold, &mut out.queries) {
+                        record(i, d, &mut out.hits, Some(n));
                     }
                 }
             }
@@ -1275,13 +1489,13 @@ impl ContactModel {
         i: u32,
         state: &FemurState,
         threshold: f64,
-        stats: &mut DetectionStats,
+        queries: &mut u64,
     ) -> Option<(f64, Vector3<f64>)> {
         let p = state.to_femur(&self.grid.nodes[i as usize].position);
         if !self.may_be_within(&p, threshold) {
             return None;
         }
-        self.exact_query(&p, threshold, stats)
+        self.exact_query(&p, threshold, queries)
     }
 
     /// Exact signed distance at femur-frame `p` if within `threshold` (else None).
@@ -1291,9 +1505,9 @@ impl ContactModel {
         &self,
         p: &Point3<f64>,
         threshold: f64,
-        stats: &mut DetectionStats,
+        queries: &mut u64,
     ) -> std::result::Result<(f64, Vector3<f64>), f64> {
-        stats.exact_queries += 1;
+        *queries += 1;
         let reach = (threshold.max(0.0) + BAND_SLACK).max(self.max_penetration);
         self.surface.signed_distance(p, reach).ok_or(reach)
     }
@@ -1302,9 +1516,9 @@ impl ContactModel {
         &self,
         p: &Point3<f64>,
         threshold: f64,
-        stats: &mut DetectionStats,
+        queries: &mut u64,
     ) -> Option<(f64, Vector3<f64>)> {
-        stats.exact_queries += 1;
+        *queries += 1;
         // only a surface point within the threshold (p outside) or within the deepest
         // penetration resolved here (p inside) matters, as `may_be_within` culls: a
         // search radius of the insert's thickness made each query visit every facet
@@ -1345,16 +1559,23 @@ impl ContactModel {
         }
     }
 
-    /// Stage 2: pressures, velocities and the per-condyle summaries before friction.
+    /// Stages 2–4 for one condyle's `hits`: the pressures and velocities of its nodes,
+    /// its summary, then the friction stage's traction at each of its nodes in contact
+    /// and its friction resultants (F_μ = Σ traction·dA, eq. 21, moments at Q_F about the
+    /// femur origin). Its contacts are appended to `contacts`. The friction stage sees
+    /// the condyle's summary without friction, as it is before stage 4. Nothing here
+    /// depends on the other condyle, so the two can run at once.
     /// `relaxed`: the Maxwell arms' relaxed depths, one per grid node, or empty (arms
     /// relaxed).
-    pub fn pressures(
+    fn condyle_pass<F: FrictionStage + ?Sized>(
         &self,
         state: &FemurState,
-        s: &mut ContactScratch,
+        hits: &[Hit],
         relaxed: &[f64],
-    ) -> ContactResult {
-        let mut res = ContactResult::default();
+        contacts: &mut Vec<NodeContact>,
+        stage: &mut F,
+    ) -> CondyleSummary {
+        let mut cs = CondyleSummary::default();
         let beta = if relaxed.len() == self.grid.nodes.len() {
             self.maxwell_ratio
         } else {
@@ -1362,11 +1583,9 @@ impl ContactModel {
         };
         let r = state.rotation;
         let x = state.position;
-        let mut cop = [Vector3::zeros(); 2];
-        let ContactScratch { hits, contacts, .. } = s;
-        contacts.clear();
-        contacts.reserve(hits.len());
-        for &(i, d, nf) in hits.iter() {
+        let mut cop = Vector3::zeros();
+        let first = contacts.len();
+        for &(i, d, nf) in hits {
             let node = &self.grid.nodes[i as usize];
             let n_out = r * nf;
             let qf = node.position - n_out * d;
@@ -1383,11 +1602,9 @@ impl ContactModel {
             }
             // lever arm Q_F − X of the node's forces about the femur origin
             let arm = qf.coords - x;
-            let c = node.condyle.index();
             let normal = -n_out;
             let load = sigma * node.area;
             let f = normal * load;
-            let cs = &mut res.condyles[c];
             cs.force += f;
             cs.moment += arm.cross(&f);
             cs.area += node.area;
@@ -1400,7 +1617,7 @@ impl ContactModel {
             if -d > cs.max_depth {
                 cs.max_depth = -d;
             }
-            cop[c] += node.position.coords * load;
+            cop += node.position.coords * load;
             contacts.push(NodeContact {
                 index: i,
                 condyle: node.condyle,
@@ -1415,44 +1632,19 @@ impl ContactModel {
                 traction: Vector3::zeros(),
             });
         }
-        for (cs, cp) in res.condyles.iter_mut().zip(cop) {
-            if cs.load > 0.0 {
-                cs.centre_of_pressure = Point3::from(cp / cs.load);
-            }
+        if cs.load > 0.0 {
+            cs.centre_of_pressure = Point3::from(cop / cs.load);
         }
-        res.nodes_in_contact = contacts.len();
-        res
-    }
-
-    /// Stages 3 and 4: the friction stage's traction at every node in contact, and the
-    /// friction resultants per condyle (F_μ = Σ traction·dA, eq. 21, moments at Q_F
-    /// about the femur origin) with the totals, in one pass.
-    pub fn friction<F: FrictionStage + ?Sized>(
-        &self,
-        state: &FemurState,
-        s: &mut ContactScratch,
-        res: &mut ContactResult,
-        stage: &mut F,
-    ) {
-        let x = state.position;
-        let mut ff = [Vector3::zeros(); 2];
-        let mut fm = [Vector3::zeros(); 2];
-        for c in &mut s.contacts {
-            let k = c.condyle.index();
-            c.traction = stage.traction(c, &res.condyles[k]);
+        let (mut ff, mut fm) = (Vector3::zeros(), Vector3::zeros());
+        for c in &mut contacts[first..] {
+            c.traction = stage.traction(c, &cs);
             let f = c.traction * c.area;
-            ff[k] += f;
-            fm[k] += (c.femur_point.coords - x).cross(&f);
+            ff += f;
+            fm += (c.femur_point.coords - x).cross(&f);
         }
-        for ((cs, f), m) in res.condyles.iter_mut().zip(ff).zip(fm) {
-            cs.friction_force = f;
-            cs.friction_moment = m;
-        }
-        let [a, b] = &res.condyles;
-        res.force = a.force + b.force;
-        res.moment = a.moment + b.moment;
-        res.friction_force = a.friction_force + b.friction_force;
-        res.friction_moment = a.friction_moment + b.friction_moment;
+        cs.friction_force = ff;
+        cs.friction_moment = fm;
+        cs
     }
 
     /// The resting pose at φ = θ = ψ = 0: for a femur origin at (X, ·, Z), the height of

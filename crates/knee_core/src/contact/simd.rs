@@ -134,22 +134,28 @@ impl Kernel {
         Kernel::Scalar
     }
 
-    /// Depths and normals of `nodes` (positions in `soa`, same order) into `out`
-    /// (resized to the padded length; entries past `nodes.len()` are meaningless).
-    /// Nodes must be grouped medial first, as every list of the contact model is.
+    /// Depths and normals of the entries `part` of `nodes` (positions in `soa`, same
+    /// order) into `out`, entry `k` of `nodes` at `k − part.start` (`out` is resized to
+    /// the part's padded length; entries past its end are meaningless). Each entry
+    /// depends on its own node only, so any split of a list into parts gives the same
+    /// values as the whole. Nodes must be grouped medial first, as every list of the
+    /// contact model is.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn depths(
         &self,
         maps: &CondyleMaps,
         grid: &BearingGrid,
         nodes: &[u32],
         soa: &Soa,
+        part: std::ops::Range<usize>,
         state: &FemurState,
         out: &mut Depths,
     ) {
-        out.reset(soa.x.len());
+        out.reset(part.len().div_ceil(8) * 8 + 8);
         let split = nodes.partition_point(|&i| grid.nodes[i as usize].condyle == Condyle::Medial);
         let frame = Frame::new(state);
-        for (c, range) in [(0, 0..split), (1, split..nodes.len())] {
+        let (lo, hi) = (part.start, part.end);
+        for (c, range) in [(0, lo..split.clamp(lo, hi)), (1, split.clamp(lo, hi)..hi)] {
             if range.is_empty() {
                 continue;
             }
@@ -158,16 +164,16 @@ impl Kernel {
             };
             let k = MapConsts::new(map);
             match self {
-                Kernel::Scalar => scalar(map, &k, &frame, soa, range, out),
+                Kernel::Scalar => scalar(map, &k, &frame, soa, range, lo, out),
                 Kernel::Avx2 => {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: `Kernel::Avx2` is only constructed after run-time detection
                     // of AVX2 and FMA (`Kernel::detect`, or by a caller that checked).
                     unsafe {
-                        avx2::depths(map, &k, &frame, soa, range, out)
+                        avx2::depths(map, &k, &frame, soa, range, lo, out)
                     }
                     #[cfg(not(target_arch = "x86_64"))]
-                    scalar(map, &k, &frame, soa, range, out)
+                    scalar(map, &k, &frame, soa, range, lo, out)
                 }
             }
         }
@@ -239,11 +245,13 @@ fn scalar(
     f: &Frame,
     soa: &Soa,
     range: std::ops::Range<usize>,
+    off: usize,
     out: &mut Depths,
 ) {
     let rt = &f.rt;
     let v = &map.data;
     for n in range {
+        let o = n - off;
         let dx = soa.x[n] - f.x[0];
         let dy = soa.y[n] - f.x[1];
         let dz = soa.z[n] - f.x[2];
@@ -261,7 +269,7 @@ fn scalar(
         let fj = (pz - k.z0) * k.inv_dz;
         let inside = den > 1e-3 * rho && fi >= 0.0 && fi < k.imax && fj >= 0.0 && fj < k.jmax;
         if !inside {
-            out.d[n] = f32::NAN;
+            out.d[o] = f32::NAN;
             continue;
         }
         let (i, j) = (fi as i32, fj as i32);
@@ -286,8 +294,8 @@ fn scalar(
             .min(v[c[2] + 1])
             .min(v[c[3] + 1]);
         let d = (rho - r) * g;
-        out.d[n] = d;
-        out.g[n] = if gmin > 0.0 { g } else { -g };
+        out.d[o] = d;
+        out.g[o] = if gmin > 0.0 { g } else { -g };
         // the normal only where the node may be in contact
         if d.is_nan() || d > NORMAL_BELOW {
             continue;
@@ -298,9 +306,9 @@ fn scalar(
         let (e0, e1) = (ex * inv, ey * inv);
         let (nx, ny, nzz) = (e0 - rth * e1, e1 + rth * e0, -rz);
         let l = 1.0 / (nx * nx + ny * ny + nzz * nzz).sqrt();
-        out.nx[n] = nx * l;
-        out.ny[n] = ny * l;
-        out.nz[n] = nzz * l;
+        out.nx[o] = nx * l;
+        out.ny[o] = ny * l;
+        out.nz[o] = nzz * l;
     }
 }
 
@@ -314,8 +322,8 @@ mod avx2 {
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA. `soa` must be padded (every 8-wide load from an
-    /// index below its length is in bounds) and `out`'s vectors at least as long as
-    /// `soa.x`.
+    /// index below its length is in bounds), `off ≤ range.start`, and `out`'s vectors at
+    /// least `range.end − off` rounded up to a multiple of 8, plus 8.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn depths(
         map: &HeightMap,
@@ -323,6 +331,7 @@ mod avx2 {
         f: &super::Frame,
         soa: &Soa,
         range: std::ops::Range<usize>,
+        off: usize,
         out: &mut Depths,
     ) {
         let set = |v: f32| _mm256_set1_ps(v);
@@ -347,7 +356,7 @@ mod avx2 {
         let base = map.data.as_ptr();
         let mut n = range.start;
         while n < range.end {
-            // SAFETY: the padding guarantees n + 8 ≤ soa.x.len() ≤ out lengths
+            // SAFETY: the padding guarantees n + 8 ≤ soa.x.len() and n − off + 8 ≤ out lengths
             let dx = _mm256_sub_ps(_mm256_loadu_ps(soa.x.as_ptr().add(n)), x0);
             let dy = _mm256_sub_ps(_mm256_loadu_ps(soa.y.as_ptr().add(n)), y0);
             let dz = _mm256_sub_ps(_mm256_loadu_ps(soa.z.as_ptr().add(n)), z0);
@@ -425,8 +434,8 @@ mod avx2 {
             // precise (all corners g > 0): +g, else −g
             let precise = _mm256_cmp_ps::<_CMP_GT_OQ>(gmin, zero);
             let gs = _mm256_blendv_ps(_mm256_or_ps(gg, sign), gg, precise);
-            _mm256_storeu_ps(out.d.as_mut_ptr().add(n), d);
-            _mm256_storeu_ps(out.g.as_mut_ptr().add(n), gs);
+            _mm256_storeu_ps(out.d.as_mut_ptr().add(n - off), d);
+            _mm256_storeu_ps(out.g.as_mut_ptr().add(n - off), gs);
             // the normal only where a lane may be in contact
             let cand = _mm256_cmp_ps::<_CMP_LE_OQ>(d, near);
             if _mm256_movemask_ps(cand) != 0 {
@@ -440,9 +449,9 @@ mod avx2 {
                 let nzz = _mm256_sub_ps(zero, rz);
                 let l2 = _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
                 let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
-                _mm256_storeu_ps(out.nx.as_mut_ptr().add(n), _mm256_mul_ps(nx, l));
-                _mm256_storeu_ps(out.ny.as_mut_ptr().add(n), _mm256_mul_ps(ny, l));
-                _mm256_storeu_ps(out.nz.as_mut_ptr().add(n), _mm256_mul_ps(nzz, l));
+                _mm256_storeu_ps(out.nx.as_mut_ptr().add(n - off), _mm256_mul_ps(nx, l));
+                _mm256_storeu_ps(out.ny.as_mut_ptr().add(n - off), _mm256_mul_ps(ny, l));
+                _mm256_storeu_ps(out.nz.as_mut_ptr().add(n - off), _mm256_mul_ps(nzz, l));
             }
             n += 8;
         }

@@ -144,6 +144,19 @@ pub trait ContactStage: Send {
     /// Forget any state kept between evaluations (coherence lists), so the next
     /// evaluation starts from scratch — after the pose jumped (a restart).
     fn forget(&mut self) {}
+
+    /// Evaluate on `threads` threads (1 or 2; see [`ContactScratch::set_threads`]) with
+    /// results bit-identical to one thread's. Returns the count in use: a stage that
+    /// cannot split its work keeps 1.
+    fn set_threads(&mut self, threads: usize) -> Result<usize> {
+        match threads {
+            1 | 2 => Ok(1),
+            n => Err(crate::Error::param(
+                "threads",
+                format!("{n}: allowed values are 1 and 2"),
+            )),
+        }
+    }
 }
 
 /// Per-component error scales of the integrator (see the module docs); their values
@@ -495,6 +508,8 @@ pub struct EfContact {
     /// Under LuGre and Dahl: each contact's bristle rate a [1/s] at the last evaluation,
     /// in the order of the contacts.
     rates: Vec<f64>,
+    /// The lateral condyle's rates while it is evaluated (appended to `rates`).
+    rates_lateral: Vec<f64>,
     /// Scratch of [`ContactStage::advance_bristles`].
     next: Vec<(u32, Vector3<f64>)>,
 }
@@ -517,6 +532,7 @@ impl EfContact {
             model,
             scratch,
             rates: Vec::new(),
+            rates_lateral: Vec::new(),
             next: Vec::new(),
         }
     }
@@ -568,38 +584,28 @@ impl ContactStage for EfContact {
         out: &mut [CondyleSummary; 2],
     ) -> Result<()> {
         let state = femur_state(pose);
-        let mut ctx: [Option<crate::friction::FrictionContext>; 2] = [None, None];
-        let dynamic = friction.is_dynamic();
-        let rates = &mut self.rates;
-        rates.clear();
-        let mut stage = |n: &NodeContact, c: &CondyleSummary| {
-            let i = n.condyle.index();
-            let cx = ctx[i].get_or_insert_with(|| {
-                let (srr, v_m) = rolling(pose, c);
-                friction.context(c.max_pressure, srr, v_m)
-            });
-            if !dynamic {
-                return friction.traction(&n.slip_velocity, n.pressure, cx);
-            }
-            // the node's deflection carried from the step's start with this evaluation's
-            // slip held (exact for ż = u_t − a·z); a node new in contact starts relaxed
-            let u = &n.slip_velocity;
-            let a = friction.bristle_relaxation(u, n.pressure, cx);
-            rates.push(a);
-            let z0 = memory
-                .bristle
-                .get(n.index as usize)
-                .map(|z| tangential(z, &n.normal))
-                .unwrap_or_default();
-            let z = bristle_advance(&z0, u, a, memory.elapsed);
-            let zdot = u - z * a;
-            friction.bristle_traction(&z, &zdot, u, n.pressure)
+        let (rm, rl) = (&mut self.rates, &mut self.rates_lateral);
+        rm.clear();
+        rl.clear();
+        let res = {
+            let mut medial = friction_stage(pose, friction, &memory, rm);
+            let mut lateral = friction_stage(pose, friction, &memory, rl);
+            self.model.evaluate_pair(
+                &state,
+                &mut self.scratch,
+                memory.relaxed,
+                [&mut medial, &mut lateral],
+            )
         };
-        let res = self
-            .model
-            .evaluate_with(&state, &mut self.scratch, memory.relaxed, &mut stage);
+        // the rates in the order of the contacts: medial first
+        self.rates.extend_from_slice(&self.rates_lateral);
         *out = res.condyles;
         Ok(())
+    }
+
+    fn set_threads(&mut self, threads: usize) -> Result<usize> {
+        self.scratch.set_threads(threads)?;
+        Ok(self.scratch.threads())
     }
 
     fn contacts(&self) -> &[NodeContact] {
@@ -653,6 +659,42 @@ impl ContactStage for EfContact {
                 active.push(i);
             }
         }
+    }
+}
+
+/// The friction stage of one condyle: its friction context from its summary (once per
+/// evaluation), then each node's traction from the static law or, under LuGre and
+/// Dahl, from its bristle deflection (the rate of each pushed to `rates`, in the order
+/// of the condyle's contacts).
+fn friction_stage<'a>(
+    pose: &'a FemurKinematics,
+    friction: &'a Friction,
+    memory: &'a NodeMemory<'_>,
+    rates: &'a mut Vec<f64>,
+) -> impl FnMut(&NodeContact, &CondyleSummary) -> Vector3<f64> + Send + 'a {
+    let mut ctx: Option<crate::friction::FrictionContext> = None;
+    let dynamic = friction.is_dynamic();
+    move |n: &NodeContact, c: &CondyleSummary| {
+        let cx = ctx.get_or_insert_with(|| {
+            let (srr, v_m) = rolling(pose, c);
+            friction.context(c.max_pressure, srr, v_m)
+        });
+        if !dynamic {
+            return friction.traction(&n.slip_velocity, n.pressure, cx);
+        }
+        // the node's deflection carried from the step's start with this evaluation's
+        // slip held (exact for ż = u_t − a·z); a node new in contact starts relaxed
+        let u = &n.slip_velocity;
+        let a = friction.bristle_relaxation(u, n.pressure, cx);
+        rates.push(a);
+        let z0 = memory
+            .bristle
+            .get(n.index as usize)
+            .map(|z| tangential(z, &n.normal))
+            .unwrap_or_default();
+        let z = bristle_advance(&z0, u, a, memory.elapsed);
+        let zdot = u - z * a;
+        friction.bristle_traction(&z, &zdot, u, n.pressure)
     }
 }
 
@@ -1049,6 +1091,22 @@ impl Simulation {
             .set_next_step(self.model.params.integrator.max_step);
         if let Some(c) = self.contact.as_deref_mut() {
             c.forget();
+        }
+    }
+
+    /// Run the contact evaluation on `threads` threads: 1 (the default) or 2, where a
+    /// second thread takes half of the contact detection and one condyle's pressures
+    /// and friction ([`ContactScratch::set_threads`]). The results are bit-identical;
+    /// only the wall time changes. Returns the threads in use (1 without a contact
+    /// stage that splits). Other counts are a parameter error naming `threads`.
+    pub fn set_threads(&mut self, threads: usize) -> Result<usize> {
+        match self.contact.as_deref_mut() {
+            Some(c) => c.set_threads(threads),
+            None if matches!(threads, 1 | 2) => Ok(1),
+            None => Err(Error::param(
+                "threads",
+                format!("{threads}: allowed values are 1 and 2"),
+            )),
         }
     }
 

@@ -577,6 +577,12 @@ pub fn run(mut config: NodeConfig, physics: Box<dyn NodePhysics>) -> Result<RunS
         log.warn(&w);
     }
     log.info(&format!(
+        "physics: h = {} mm on {} thread{}",
+        physics.mesh_size() * 1e3,
+        physics.threads(),
+        if physics.threads() == 1 { "" } else { "s" }
+    ));
+    log.info(&format!(
         "node {} on ROS_DOMAIN_ID {}: {} parameters declared; inputs {} and {}{}{}; clock: {}",
         names.fully_qualified_node(),
         config.domain_id,
