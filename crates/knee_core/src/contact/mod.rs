@@ -1030,12 +1030,13 @@ impl ContactModel {
         friction: &mut F,
     ) -> ContactResult {
         let tested = self.detect(state, scratch);
-        let (hits, contacts) = (&scratch.out.hits, &mut scratch.contacts);
-        let split = self.medial_hits(hits);
+        let ContactScratch {
+            out, contacts, aux, ..
+        } = scratch;
+        let [medial, lateral] = self.condyle_hits([&out.hits, &aux.out.hits]);
         contacts.clear();
-        contacts.reserve(hits.len());
         let mut res = ContactResult::default();
-        for (c, part) in [(0, &hits[..split]), (1, &hits[split..])] {
+        for (c, part) in [(0, medial), (1, lateral)] {
             res.condyles[c] = self.condyle_pass(state, part, relaxed, contacts, friction);
         }
         Self::finish(&mut res, contacts.len(), tested);
@@ -1062,16 +1063,18 @@ impl ContactModel {
             worker,
             ..
         } = scratch;
-        let aux_contacts = &mut aux.contacts;
-        let hits = &out.hits;
-        let split = self.medial_hits(hits);
-        let (medial, lateral) = hits.split_at(split);
+        let Aux {
+            out: second,
+            contacts: aux_contacts,
+            ..
+        } = &mut **aux;
+        let [medial, lateral] = self.condyle_hits([&out.hits, &second.hits]);
         let [sm, sl] = stages;
         contacts.clear();
-        contacts.reserve(hits.len());
         let mut res = ContactResult::default();
+        let some = |p: [&[Hit]; 2]| p.iter().any(|h| !h.is_empty());
         match worker {
-            Some(w) if !medial.is_empty() && !lateral.is_empty() => {
+            Some(w) if some(medial) && some(lateral) => {
                 aux_contacts.clear();
                 let mut lat = CondyleSummary::default();
                 let med = w.join(
@@ -1090,12 +1093,18 @@ impl ContactModel {
         res
     }
 
-    /// How many of `hits` (medial first, as every list is) are medial.
-    fn medial_hits(&self, hits: &[Hit]) -> usize {
+    /// The evaluation's hits, held in two parts (the calling thread's scan, then the
+    /// second thread's; see [`Self::scan_all`]) whose concatenation is medial first, as
+    /// every list is: the medial and the lateral hits, each as the two parts' pieces.
+    fn condyle_hits<'a>(&self, parts: [&'a [Hit]; 2]) -> [[&'a [Hit]; 2]; 2] {
         let medial = |h: &Hit| self.grid.nodes[h.0 as usize].condyle == Condyle::Medial;
-        let split = hits.partition_point(medial);
-        debug_assert!(hits[split..].iter().all(|h| !medial(h)));
-        split
+        let [a, b] = parts.map(|p| {
+            let k = p.partition_point(medial);
+            debug_assert!(p[k..].iter().all(|h| !medial(h)));
+            p.split_at(k)
+        });
+        debug_assert!(a.1.is_empty() || b.0.is_empty());
+        [[a.0, b.0], [a.1, b.1]]
     }
 
     /// The totals of the two condyles' resultants.
@@ -1114,6 +1123,7 @@ impl ContactModel {
     pub fn detect(&self, state: &FemurState, s: &mut ContactScratch) -> usize {
         s.stats.evaluations += 1;
         s.out.hits.clear();
+        s.aux.out.hits.clear();
         let (x, r) = (state.position, state.rotation);
         let level = if self.coherence {
             (0..LEVELS).find_map(|k| {
@@ -1256,10 +1266,13 @@ impl ContactModel {
     }
 
     /// [`Self::scan`] of the whole of `nodes` into the scratch: on a scratch with two
-    /// threads, a long list is scanned in two halves at once, and the second half's
-    /// lists, hits and counters are appended to the first's, which gives exactly what
-    /// one scan of the whole list gives (every node's result depends on that node
-    /// alone, and the order is kept).
+    /// threads, a long list is scanned in two halves at once; the second half's lists
+    /// and counters are appended to the first's, and its hits stay in the second
+    /// thread's scratch as the second part of the evaluation's hits
+    /// ([`Self::condyle_hits`]), where that thread finds them for the lateral condyle
+    /// without taking them across from the other core. That gives exactly what one
+    /// scan of the whole list gives (every node's result depends on that node alone,
+    /// and the order is kept). Called once per evaluation.
     #[allow(clippy::too_many_arguments)]
     fn scan_all(
         &self,
@@ -1303,7 +1316,8 @@ impl ContactModel {
                     l.clear();
                     d.clear();
                 }
-                aux.hits.clear();
+                // the second part of the hits: one split per evaluation
+                debug_assert!(aux.hits.is_empty());
                 w.join(
                     || self.scan(state, nodes, soa, 0..mid, c0, threshold, into, into_d, out),
                     || self.scan(state, nodes, soa, mid..n, c1, threshold, an, ad, aux),
@@ -1314,7 +1328,6 @@ impl ContactModel {
                 for (l, a) in into_d.iter_mut().zip(ad.iter()) {
                     l.extend_from_slice(a);
                 }
-                out.hits.extend_from_slice(&aux.hits);
             }
             _ => self.scan(state, nodes, soa, 0..n, cache, threshold, into, into_d, out),
         }
@@ -1559,7 +1572,7 @@ impl ContactModel {
         }
     }
 
-    /// Stages 2–4 for one condyle's `hits`: the pressures and velocities of its nodes,
+    /// Stages 2–4 for one condyle's `hits` (two pieces, in order): the pressures and velocities of its nodes,
     /// its summary, then the friction stage's traction at each of its nodes in contact
     /// and its friction resultants (F_μ = Σ traction·dA, eq. 21, moments at Q_F about the
     /// femur origin). Its contacts are appended to `contacts`. The friction stage sees
@@ -1570,7 +1583,7 @@ impl ContactModel {
     fn condyle_pass<F: FrictionStage + ?Sized>(
         &self,
         state: &FemurState,
-        hits: &[Hit],
+        hits: [&[Hit]; 2],
         relaxed: &[f64],
         contacts: &mut Vec<NodeContact>,
         stage: &mut F,
@@ -1585,7 +1598,7 @@ impl ContactModel {
         let x = state.position;
         let mut cop = Vector3::zeros();
         let first = contacts.len();
-        for &(i, d, nf) in hits {
+        for &(i, d, nf) in hits[0].iter().chain(hits[1]) {
             let node = &self.grid.nodes[i as usize];
             let n_out = r * nf;
             let qf = node.position - n_out * d;

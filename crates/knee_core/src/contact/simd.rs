@@ -99,15 +99,15 @@ pub struct Depths {
 }
 
 impl Depths {
+    /// Size the vectors for `n` entries with every depth NaN (a condyle without a map
+    /// leaves its entries so). The other vectors keep stale values: an entry's `g` is
+    /// only read where its depth was written, and its normal only where the depth is
+    /// below [`NORMAL_BELOW`], where both kernels write it (at 0.2 mm, filling all five
+    /// cost ≈ 2 % of an evaluation).
     fn reset(&mut self, n: usize) {
-        for v in [
-            &mut self.d,
-            &mut self.nx,
-            &mut self.ny,
-            &mut self.nz,
-            &mut self.g,
-        ] {
-            v.clear();
+        self.d.clear();
+        self.d.resize(n, f32::NAN);
+        for v in [&mut self.nx, &mut self.ny, &mut self.nz, &mut self.g] {
             v.resize(n, f32::NAN);
         }
     }
