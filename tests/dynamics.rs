@@ -336,6 +336,21 @@ fn two_threads_give_bit_identical_results_to_one() {
         assert_eq!(one.len(), two.len(), "{friction:?}");
         let first = one.iter().zip(&two).position(|(a, b)| a != b);
         assert!(first.is_none(), "{friction:?}: differs at entry {first:?}");
+        // a simulation sharing a budget of one core takes it at its first evaluation
+        // (and then runs on two threads) and gives it back when dropped
+        let budget = knee_core::parallel::CoreBudget::new(1);
+        let mut sim = Simulation::from_params(&p).unwrap();
+        sim.share_cores(budget.clone());
+        sim.rest_on_insert(&gait).unwrap();
+        assert_eq!(budget.free(), 0);
+        sim.advance_to(&gait, sim.state.t + 0.2).unwrap();
+        assert_eq!(
+            fingerprint(&sim),
+            one,
+            "{friction:?}: sharing changed the results"
+        );
+        drop(sim);
+        assert_eq!(budget.free(), 1);
     }
 }
 

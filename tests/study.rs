@@ -1682,3 +1682,71 @@ fn published_rates_show_as_a_range_with_ratios_per_load_case() {
         assert!(e.contains(needle), "{bad}: {e}");
     }
 }
+
+/// The cores a study leaves (fewer cases than jobs, then each thread that finds no case
+/// left) are offered to the running cases: with 3 jobs and 2 cases, one core is free
+/// from the start; when the short case ends, its thread's core is free as well.
+#[test]
+fn a_study_offers_the_cores_its_finished_threads_leave_to_the_running_cases() {
+    use std::sync::Mutex;
+    use std::time::{Duration, Instant};
+    struct Watch(Mutex<Vec<(String, usize, usize)>>);
+    impl CaseRunner for Watch {
+        fn run(&self, _: &Params, _: &CaseRequest, _: &dyn Fn(f64)) -> knee_io::Result<CaseOutput> {
+            unreachable!("the study calls run_sharing")
+        }
+        fn run_sharing(
+            &self,
+            p: &Params,
+            _: &CaseRequest,
+            _: &dyn Fn(f64),
+            spare: &knee_core::parallel::CoreBudget,
+        ) -> knee_io::Result<CaseOutput> {
+            let long = p.sim.friction.mu_c > 0.05;
+            let at_start = spare.free();
+            let mut later = at_start;
+            if long {
+                // wait for the short case's thread to give its core back
+                let t0 = Instant::now();
+                while spare.free() < 2 && t0.elapsed() < Duration::from_secs(20) {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                later = spare.free();
+            } else {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let name = if long { "long" } else { "short" };
+            self.0.lock().unwrap().push((name.into(), at_start, later));
+            Ok(CaseOutput {
+                cycles: vec![CycleSummary::default()],
+                ..Default::default()
+            })
+        }
+    }
+    let d = scratch("study", "spare");
+    let s = load(
+        &d,
+        "s.yaml",
+        "title: s\ncycles: 1\ncases:\n  - sweep:\n      friction.mu_c: [0.01, 0.1]\n",
+    )
+    .unwrap();
+    let w = Watch(Mutex::new(Vec::new()));
+    let run = knee_study::run_cases(
+        &s,
+        &w,
+        &RunOptions {
+            jobs: 3,
+            progress: false,
+        },
+    );
+    assert_eq!(run.jobs, 2);
+    let seen = w.0.into_inner().unwrap();
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    for (name, at_start, later) in &seen {
+        assert!(*at_start >= 1, "{name}: {seen:?}");
+        if name == "long" {
+            assert_eq!(*later, 2, "{seen:?}");
+        }
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -21,8 +21,9 @@ params/studies/: friction_models (Table 5, Figures 4-6), coulomb_mu (Table 6, Fi
 8-9), stribeck (Table 7, Figures 8, 10), mesh (Table 3), vibration (Figure 7), and
 iso14243 and uncertainty beyond the paper.
 
-Cases run in parallel, one simulation per thread (--jobs, default: the cores); a case that
-fails is reported and the others go on. --params-file / -p apply to every case, after the
+Cases run in parallel, one simulation per thread (--jobs, default: the cores); when fewer
+cases than jobs are left, the running ones take the free cores as second threads
+(bit-identical results). A case that fails is reported and the others go on. --params-file / -p apply to every case, after the
 study's base and overrides and before each case's own parameters.
 
 A case entry can also `sample:` N cases: parameters drawn from uniform, normal or

@@ -23,6 +23,51 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+/// Most threads one simulation can use (the calling thread and one [`Worker`]).
+pub const MAX_THREADS: usize = 2;
+
+/// `Ok` for a thread count a simulation takes (1 or [`MAX_THREADS`]), else a parameter
+/// error naming `threads` and the allowed values.
+pub fn check_threads(threads: usize) -> crate::Result<()> {
+    if (1..=MAX_THREADS).contains(&threads) {
+        Ok(())
+    } else {
+        Err(crate::Error::param(
+            "threads",
+            format!("{threads}: allowed values are 1 and {MAX_THREADS}"),
+        ))
+    }
+}
+
+/// Cores a group of simulations may take for their second threads (a study's cases
+/// when fewer cases than cores are left): shared by clones, claimed one at a time.
+#[derive(Debug, Clone, Default)]
+pub struct CoreBudget(Arc<std::sync::atomic::AtomicUsize>);
+
+impl CoreBudget {
+    /// A budget of `cores` free cores.
+    pub fn new(cores: usize) -> CoreBudget {
+        CoreBudget(Arc::new(std::sync::atomic::AtomicUsize::new(cores)))
+    }
+
+    /// Take one core if one is free.
+    pub fn try_claim(&self) -> bool {
+        self.0
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| n.checked_sub(1))
+            .is_ok()
+    }
+
+    /// Give `cores` back (or make them free).
+    pub fn release(&self, cores: usize) {
+        self.0.fetch_add(cores, Ordering::AcqRel);
+    }
+
+    /// Cores free now.
+    pub fn free(&self) -> usize {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
 /// How long the idle worker spins before it parks.
 pub const SPIN_BEFORE_PARK: Duration = Duration::from_millis(2);
 
@@ -224,6 +269,16 @@ mod tests {
         let shift: u64 = (0..200).sum();
         assert_eq!(data[0], shift);
         assert_eq!(data[9_999], 9_999 + 2 * shift);
+    }
+
+    #[test]
+    fn a_core_budget_hands_out_what_it_has_and_takes_it_back() {
+        let b = CoreBudget::new(1);
+        let c = b.clone();
+        assert!(c.try_claim());
+        assert!(!b.try_claim());
+        b.release(2);
+        assert_eq!(c.free(), 2);
     }
 
     #[test]

@@ -179,7 +179,7 @@ pub struct CaseOutput {
 
 /// Runs one case of a study: one simulation, on the calling thread (a study runs
 /// several cases at once, one per thread, so an implementation must not spread one
-/// simulation over threads itself).
+/// simulation over threads itself, except onto the cores `spare` hands out).
 pub trait CaseRunner: Sync {
     /// Simulate `params` as `request` asks. Call `progress` now and then with the
     /// fraction done in [0, 1] (cheap; any thread). An error fails this case only.
@@ -189,4 +189,19 @@ pub trait CaseRunner: Sync {
         request: &CaseRequest,
         progress: &dyn Fn(f64),
     ) -> Result<CaseOutput>;
+
+    /// [`CaseRunner::run`], where the simulation may take a second thread from `spare`,
+    /// the cores the study's finished threads have left, while one is free (see
+    /// [`knee_core::sim::Simulation::share_cores`]). The result must be the same as
+    /// `run`'s. By default `spare` is not used.
+    fn run_sharing(
+        &self,
+        params: &Params,
+        request: &CaseRequest,
+        progress: &dyn Fn(f64),
+        spare: &knee_core::parallel::CoreBudget,
+    ) -> Result<CaseOutput> {
+        let _ = spare;
+        self.run(params, request, progress)
+    }
 }

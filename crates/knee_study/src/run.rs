@@ -200,11 +200,15 @@ pub fn run_pending(
             .collect();
         bar.set_message(names.join(", "));
     };
+    // cores asked for but without a case (fewer cases than jobs), and the core of each
+    // thread that finds no case left: the running cases take them as second threads
+    let spare = knee_core::parallel::CoreBudget::new(opts.jobs.saturating_sub(jobs.max(1)));
     std::thread::scope(|s| {
         for _ in 0..jobs {
             s.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&i) = todo.get(k) else {
+                    spare.release(1);
                     break;
                 };
                 if let Some(st) = store {
@@ -232,7 +236,7 @@ pub fn run_pending(
                 };
                 let start = Instant::now();
                 let outcome = match catch_unwind(AssertUnwindSafe(|| {
-                    runner.run(&case.params, &request, &progress)
+                    runner.run_sharing(&case.params, &request, &progress, &spare)
                 })) {
                     Ok(Ok(out)) => Ok(out),
                     Ok(Err(e)) => Err(e.to_string()),

@@ -14,6 +14,7 @@
 //! every accepted step.
 
 use knee_core::gait::Gait;
+use knee_core::parallel::CoreBudget;
 use knee_core::sim::{cycle_period, run_cycles_until, Driver, Sample, SampleRates, Simulation};
 use knee_io::gait_source::GaitSource;
 use knee_io::{Error, Params, Result};
@@ -99,9 +100,20 @@ impl CaseRunner for SimCaseRunner {
         request: &CaseRequest,
         progress: &dyn Fn(f64),
     ) -> Result<CaseOutput> {
+        self.run_sharing(params, request, progress, &CoreBudget::new(0))
+    }
+
+    fn run_sharing(
+        &self,
+        params: &Params,
+        request: &CaseRequest,
+        progress: &dyn Fn(f64),
+        spare: &CoreBudget,
+    ) -> Result<CaseOutput> {
         let gait = load_gait(params, request)?;
         let cycle = cycle_period(Some(&gait), &params.sim.gait);
         let mut sim = Simulation::from_params(&params.sim)?;
+        sim.share_cores(spare.clone());
         let warnings = sim.warnings.clone();
         sim.rest_on_insert(&gait)?;
         let rates = SampleRates {

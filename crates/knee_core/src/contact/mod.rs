@@ -514,21 +514,13 @@ impl ContactScratch {
     /// condyle's pressures and friction ([`ContactModel::evaluate_pair`]); the results are
     /// bit-identical to one thread's. Other counts are refused.
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
-        match threads {
-            1 => self.worker = None,
-            2 => {
-                if self.worker.is_none() {
-                    self.worker = Some(Worker::start("knee_sim-contact").map_err(|e| {
-                        Error::param("threads", format!("cannot start the second thread: {e}"))
-                    })?);
-                }
-            }
-            n => {
-                return Err(Error::param(
-                    "threads",
-                    format!("{n}: allowed values are 1 and 2"),
-                ))
-            }
+        crate::parallel::check_threads(threads)?;
+        if threads == 1 {
+            self.worker = None;
+        } else if self.worker.is_none() {
+            self.worker = Some(Worker::start("knee_sim-contact").map_err(|e| {
+                Error::param("threads", format!("cannot start the second thread: {e}"))
+            })?);
         }
         Ok(())
     }

@@ -149,14 +149,13 @@ pub trait ContactStage: Send {
     /// results bit-identical to one thread's. Returns the count in use: a stage that
     /// cannot split its work keeps 1.
     fn set_threads(&mut self, threads: usize) -> Result<usize> {
-        match threads {
-            1 | 2 => Ok(1),
-            n => Err(crate::Error::param(
-                "threads",
-                format!("{n}: allowed values are 1 and 2"),
-            )),
-        }
+        crate::parallel::check_threads(threads).map(|_| 1)
     }
+
+    /// Take a second thread whenever `budget` has a core free (checked at each
+    /// evaluation), and give it back when the stage is dropped. A stage that cannot
+    /// split its work ignores it.
+    fn share_cores(&mut self, _budget: crate::parallel::CoreBudget) {}
 }
 
 /// Per-component error scales of the integrator (see the module docs); their values
@@ -510,6 +509,9 @@ pub struct EfContact {
     rates: Vec<f64>,
     /// The lateral condyle's rates while it is evaluated (appended to `rates`).
     rates_lateral: Vec<f64>,
+    /// Cores to take a second thread from ([`ContactStage::share_cores`]), and whether
+    /// this stage holds one of them.
+    budget: Option<(crate::parallel::CoreBudget, bool)>,
     /// Scratch of [`ContactStage::advance_bristles`].
     next: Vec<(u32, Vector3<f64>)>,
 }
@@ -533,6 +535,7 @@ impl EfContact {
             scratch,
             rates: Vec::new(),
             rates_lateral: Vec::new(),
+            budget: None,
             next: Vec::new(),
         }
     }
@@ -583,6 +586,16 @@ impl ContactStage for EfContact {
         memory: NodeMemory<'_>,
         out: &mut [CondyleSummary; 2],
     ) -> Result<()> {
+        if let Some((b, held)) = &mut self.budget {
+            if !*held && self.scratch.threads() == 1 && b.try_claim() {
+                *held = true;
+                if self.scratch.set_threads(2).is_err() {
+                    // no thread to be had: the core goes back, and is not asked for again
+                    b.release(1);
+                    self.budget = None;
+                }
+            }
+        }
         let state = femur_state(pose);
         let (rm, rl) = (&mut self.rates, &mut self.rates_lateral);
         rm.clear();
@@ -604,8 +617,16 @@ impl ContactStage for EfContact {
     }
 
     fn set_threads(&mut self, threads: usize) -> Result<usize> {
+        // an explicit count ends sharing a budget
+        crate::parallel::check_threads(threads)?;
+        self.release_core();
         self.scratch.set_threads(threads)?;
         Ok(self.scratch.threads())
+    }
+
+    fn share_cores(&mut self, budget: crate::parallel::CoreBudget) {
+        self.release_core();
+        self.budget = Some((budget, false));
     }
 
     fn contacts(&self) -> &[NodeContact] {
@@ -659,6 +680,24 @@ impl ContactStage for EfContact {
                 active.push(i);
             }
         }
+    }
+}
+
+impl EfContact {
+    /// Give back the core taken from the budget, if any (the second thread stops).
+    fn release_core(&mut self) {
+        if let Some((b, held)) = self.budget.take() {
+            if held {
+                let _ = self.scratch.set_threads(1);
+                b.release(1);
+            }
+        }
+    }
+}
+
+impl Drop for EfContact {
+    fn drop(&mut self) {
+        self.release_core();
     }
 }
 
@@ -1102,11 +1141,17 @@ impl Simulation {
     pub fn set_threads(&mut self, threads: usize) -> Result<usize> {
         match self.contact.as_deref_mut() {
             Some(c) => c.set_threads(threads),
-            None if matches!(threads, 1 | 2) => Ok(1),
-            None => Err(Error::param(
-                "threads",
-                format!("{threads}: allowed values are 1 and 2"),
-            )),
+            None => crate::parallel::check_threads(threads).map(|_| 1),
+        }
+    }
+
+    /// Take a second thread for the contact whenever `budget` has a core free (checked
+    /// at each evaluation; bit-identical results), and give the core back when the
+    /// simulation is dropped: how a study's last cases use the cores the finished ones
+    /// left.
+    pub fn share_cores(&mut self, budget: crate::parallel::CoreBudget) {
+        if let Some(c) = self.contact.as_deref_mut() {
+            c.share_cores(budget);
         }
     }
 
