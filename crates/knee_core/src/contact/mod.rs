@@ -467,15 +467,18 @@ struct ScanOut {
 #[derive(Debug, Default)]
 pub struct ContactScratch {
     bands: [Band; LEVELS],
-    /// The scan's output on the calling thread; its hits are the evaluation's.
+    /// The scan's output on the calling thread; its hits are the evaluation's (their
+    /// first part, when the scan was split).
     out: ScanOut,
     contacts: Vec<NodeContact>,
     list: Vec<u32>,
     next: [Vec<u32>; LEVELS],
     next_dist: [Vec<f32>; LEVELS],
     stats: DetectionStats,
-    /// The second thread ([`ContactScratch::set_threads`]) and its outputs, merged
-    /// into the ones above after each split.
+    /// The second thread ([`ContactScratch::set_threads`]) and its outputs: its band
+    /// lists are appended to the ones above after each split, its hits stay here as
+    /// the second part of the evaluation's, its lateral contacts are appended to
+    /// `contacts`.
     worker: Option<Worker>,
     aux: Box<Aux>,
 }
