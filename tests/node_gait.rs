@@ -494,10 +494,11 @@ fn physics_cpu_is_refused_when_impossible_and_taken_otherwise() {
     if !netns::test_guard("physics_cpu_is_refused_when_impossible_and_taken_otherwise") {
         return;
     }
-    let run = |cpu: &str| {
+    let run_with = |extra: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_knee_sim"))
             .args(["node", "--gait", "bags/walking.mcap", "--duration", "0.5"])
-            .args(["--physics-cpu", cpu, "-p", "contact.mesh_size:=0.0015"])
+            .args(["-p", "contact.mesh_size:=0.0015"])
+            .args(extra)
             .env("ROS_DOMAIN_ID", "78")
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .output()
@@ -507,6 +508,7 @@ fn physics_cpu_is_refused_when_impossible_and_taken_otherwise() {
             String::from_utf8_lossy(&out.stderr).into_owned(),
         )
     };
+    let run = |cpu: &str| run_with(&["--physics-cpu", cpu]);
     let (code, err) = run("4095");
     assert_eq!(code, 2, "{err}");
     assert!(
@@ -517,7 +519,23 @@ fn physics_cpu_is_refused_when_impossible_and_taken_otherwise() {
         let (code, err) = run("1");
         assert_eq!(code, 0, "{err}");
         assert!(err.contains("physics thread on CPU 1 alone"), "{err}");
+        // a second physics thread beside the isolated one
+        let (code, err) = run_with(&["--physics-cpu", "1", "--physics-threads", "2"]);
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains("h = 1.5 mm on 2 threads"), "{err}");
     }
+    // by default the second thread only when three CPUs are there for it
+    let (code, err) = run_with(&[]);
+    assert_eq!(code, 0, "{err}");
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let want = if cpus >= 3 {
+        "on 2 threads"
+    } else {
+        "on 1 thread"
+    };
+    assert!(err.contains(want), "{cpus} CPUs: {err}");
+    let (code, err) = run_with(&["--physics-threads", "3"]);
+    assert_eq!(code, 2, "{err}");
 }
 
 #[test]
