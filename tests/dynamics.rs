@@ -351,6 +351,14 @@ fn two_threads_give_bit_identical_results_to_one() {
         );
         drop(sim);
         assert_eq!(budget.free(), 1);
+        // sharing replaces an explicit count, and gives back only what it took
+        let empty = knee_core::parallel::CoreBudget::new(0);
+        let mut sim = Simulation::from_params(&p).unwrap();
+        sim.set_threads(2).unwrap();
+        sim.share_cores(empty.clone());
+        sim.rest_on_insert(&gait).unwrap();
+        drop(sim);
+        assert_eq!(empty.free(), 0);
     }
 }
 

@@ -86,11 +86,16 @@
 //! [`ContactModel::evaluate`] runs, on a [`ContactScratch`] (coherence lists and
 //! buffers, reused without allocation):
 //! 1. [`ContactModel::detect`] — the nodes with D ≤ 0, with the femur normal;
-//! 2. [`ContactModel::pressures`] — Q_F, U, Ḋ, u_t, σ; the per-condyle normal
-//!    resultants, area, centre of pressure, max pressure and node count; nodes with
-//!    σ > 0 become [`NodeContact`]s ([`ContactScratch::contacts`]);
-//! 3. [`ContactModel::friction`] — the [`FrictionStage`]'s traction at each contact
-//!    node, and in the same pass the friction force and moment per condyle; the totals.
+//! 2. then for each condyle (its nodes come first in every list for the medial one):
+//!    Q_F, U, Ḋ, u_t, σ; the normal resultants, area, centre of pressure, max pressure
+//!    and node count; nodes with σ > 0 become [`NodeContact`]s
+//!    ([`ContactScratch::contacts`]);
+//! 3. the [`FrictionStage`]'s traction at each of its contact nodes, given its
+//!    summary, and the friction force and moment; then the totals of both condyles.
+//!
+//! Stages 2 and 3 of one condyle depend on nothing of the other's, which is what lets
+//! [`ContactModel::evaluate_pair`] run the condyles on two threads
+//! ([`ContactScratch::set_threads`]) with results bit-identical to one thread's.
 //!
 //! # Use
 //! ```no_run
@@ -1567,11 +1572,11 @@ impl ContactModel {
         }
     }
 
-    /// Stages 2–4 for one condyle's `hits` (two pieces, in order): the pressures and velocities of its nodes,
-    /// its summary, then the friction stage's traction at each of its nodes in contact
-    /// and its friction resultants (F_μ = Σ traction·dA, eq. 21, moments at Q_F about the
+    /// Stages 2 and 3 for one condyle's `hits` (two pieces, in order): the pressures and
+    /// velocities of its nodes, its summary, then the friction stage's traction at each
+    /// of its nodes in contact and its friction resultants (F_μ = Σ traction·dA, eq. 21, moments at Q_F about the
     /// femur origin). Its contacts are appended to `contacts`. The friction stage sees
-    /// the condyle's summary without friction, as it is before stage 4. Nothing here
+    /// the condyle's summary without friction. Nothing here
     /// depends on the other condyle, so the two can run at once.
     /// `relaxed`: the Maxwell arms' relaxed depths, one per grid node, or empty (arms
     /// relaxed).

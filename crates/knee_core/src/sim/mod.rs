@@ -152,9 +152,10 @@ pub trait ContactStage: Send {
         crate::parallel::check_threads(threads).map(|_| 1)
     }
 
-    /// Take a second thread whenever `budget` has a core free (checked at each
-    /// evaluation), and give it back when the stage is dropped. A stage that cannot
-    /// split its work ignores it.
+    /// Run on one thread, and take a second one whenever `budget` has a core free
+    /// (checked at each evaluation); give it back when the stage is dropped or
+    /// [`ContactStage::set_threads`] sets a count. A stage that cannot split its work
+    /// ignores it.
     fn share_cores(&mut self, _budget: crate::parallel::CoreBudget) {}
 }
 
@@ -509,9 +510,9 @@ pub struct EfContact {
     rates: Vec<f64>,
     /// The lateral condyle's rates while it is evaluated (appended to `rates`).
     rates_lateral: Vec<f64>,
-    /// Cores to take a second thread from ([`ContactStage::share_cores`]), and whether
-    /// this stage holds one of them.
-    budget: Option<(crate::parallel::CoreBudget, bool)>,
+    /// Cores to take a second thread from ([`ContactStage::share_cores`]). While it is
+    /// set, the stage holds one of them exactly when it runs on two threads.
+    budget: Option<crate::parallel::CoreBudget>,
     /// Scratch of [`ContactStage::advance_bristles`].
     next: Vec<(u32, Vector3<f64>)>,
 }
@@ -586,9 +587,8 @@ impl ContactStage for EfContact {
         memory: NodeMemory<'_>,
         out: &mut [CondyleSummary; 2],
     ) -> Result<()> {
-        if let Some((b, held)) = &mut self.budget {
-            if !*held && self.scratch.threads() == 1 && b.try_claim() {
-                *held = true;
+        if let Some(b) = &self.budget {
+            if self.scratch.threads() == 1 && b.try_claim() {
                 if self.scratch.set_threads(2).is_err() {
                     // no thread to be had: the core goes back, and is not asked for again
                     b.release(1);
@@ -625,8 +625,10 @@ impl ContactStage for EfContact {
     }
 
     fn share_cores(&mut self, budget: crate::parallel::CoreBudget) {
+        // sharing replaces an explicit count: one thread until a core is claimed
         self.release_core();
-        self.budget = Some((budget, false));
+        let _ = self.scratch.set_threads(1);
+        self.budget = Some(budget);
     }
 
     fn contacts(&self) -> &[NodeContact] {
@@ -686,8 +688,8 @@ impl ContactStage for EfContact {
 impl EfContact {
     /// Give back the core taken from the budget, if any (the second thread stops).
     fn release_core(&mut self) {
-        if let Some((b, held)) = self.budget.take() {
-            if held {
+        if let Some(b) = self.budget.take() {
+            if self.scratch.threads() == 2 {
                 let _ = self.scratch.set_threads(1);
                 b.release(1);
             }
