@@ -588,12 +588,11 @@ impl ContactStage for EfContact {
         out: &mut [CondyleSummary; 2],
     ) -> Result<()> {
         if let Some(b) = &self.budget {
-            if self.scratch.threads() == 1 && b.try_claim() {
-                if self.scratch.set_threads(2).is_err() {
-                    // no thread to be had: the core goes back, and is not asked for again
-                    b.release(1);
-                    self.budget = None;
-                }
+            if self.scratch.threads() == 1 && b.try_claim() && self.scratch.set_threads(2).is_err()
+            {
+                // no thread to be had: the core goes back, and is not asked for again
+                b.release(1);
+                self.budget = None;
             }
         }
         let state = femur_state(pose);
