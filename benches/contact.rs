@@ -11,8 +11,16 @@
 //! plain band evaluations, list rebuilds and full passes), nodes tested and in contact per
 //! evaluation, how often the coherence lists were rebuilt, and the depth error of the
 //! height maps against the exact parry distance over the contact nodes of sampled states.
+//!
+//! Then the faceted-sphere rows, h = 0.4 / 0.25 / 0.2 mm (`-- --sphere` for these alone):
+//! a sphere (R = 30 mm) written as an STL with 1° facets on a ±15 mm slab STL, read as
+//! any user's files (`geometry.femur_stl`, `insert_stl`; `common/faceted.rs`), over the
+//! same gait-like sequence (the sphere rolls in place of the condyles).
 
 use std::time::Instant;
+
+#[path = "common/faceted.rs"]
+mod faceted;
 
 use knee_core::contact::{
     sequence, CondyleSummary, ContactModel, Detection, FemurState, NoFriction, NodeContact, Simd,
@@ -153,6 +161,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let quick = args.iter().any(|a| a == "--quick");
     let with_gc6 = args.iter().any(|a| a == "--gc6");
+    let only_sphere = args.iter().any(|a| a == "--sphere");
     let n = if quick { 2000 } else { 11000 };
     let mut rows = Vec::new();
     if args.iter().any(|a| a == "--profile") {
@@ -214,6 +223,9 @@ fn main() {
         return;
     }
     for h in [0.0006, 0.0004, 0.0002] {
+        if only_sphere {
+            break;
+        }
         let mut p = Params::default();
         p.contact.mesh_size = h;
         let m = model(&p);
@@ -283,6 +295,26 @@ fn main() {
             ));
         }
     }
+    // a sphere STL with 1° facets on a flat slab, read as any user STL
+    let dir = faceted::temp_dir("contact");
+    let geometry = faceted::write_case(&dir, 0.015);
+    for h in [0.0004, 0.00025, 0.0002] {
+        let mut p = Params {
+            geometry: geometry.clone(),
+            ..Params::default()
+        };
+        p.contact.mesh_size = h;
+        let m = model(&p);
+        let seq = sequence::gait_like(&m, n, 1.1);
+        rows.push(run(
+            &format!("faceted sphere h={:.2}mm AVX2/auto", h * 1e3),
+            &m,
+            &seq,
+            false,
+            n / 20,
+        ));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
     println!();
     println!(
         "| case | median µs | mean µs (band + rebuilds + full passes) | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval | max |ΔD| µm |"
