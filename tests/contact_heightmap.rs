@@ -329,3 +329,55 @@ fn coherence_gives_the_same_contacts_as_full_passes_on_the_gc6_implant() {
     println!("GC6 coherence: {:?}", b.stats());
     assert!(b.stats().full_passes < b.stats().evaluations / 4);
 }
+
+#[path = "../benches/common/faceted.rs"]
+#[allow(dead_code)]
+mod faceted;
+
+/// A sphere brought as STL files (a faceted sphere on a slab, through the import, Phong
+/// refinement and height-map path of any user STL) whose contact patch straddles the
+/// femur's mid-plane, where one condyle's map ends and the other's begins: every node in
+/// contact is answered by the maps (no exact-distance fallback), and the force and
+/// patch are the closed form's.
+#[test]
+fn a_sphere_stl_is_answered_by_the_height_maps_across_the_mid_plane() {
+    use std::f64::consts::PI;
+    let dir = faceted::temp_dir("test_mid_plane");
+    let mut p = Params {
+        geometry: faceted::write_case_with(&dir, 0.006, 2.0),
+        ..Params::default()
+    };
+    let (h, delta) = (0.0002, 1.5e-4);
+    p.contact.mesh_size = h;
+    let m = ContactModel::new(&p.contact, &p.geometry, p.body.side).expect("sphere model");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (r, thick) = (faceted::R, faceted::THICK);
+    // the centre a quarter cell off the mid-plane: the row of nodes at z = h/2 lies
+    // h/4 from it in the femur frame, within the first cell of either map
+    let st = FemurState::at_rest(
+        Vector3::new(0.37 * h, thick + r - delta, 0.25 * h),
+        Vector3::zeros(),
+    );
+    let mut s = m.scratch();
+    let res = m.evaluate(&st, &mut s, &mut NoFriction);
+    let k = p.contact.lambda() / thick;
+    let f_closed = PI * k * (r - delta) * delta * delta;
+    let area: f64 = res.condyles.iter().map(|c| c.area).sum();
+    println!(
+        "sphere STL: F = {:.2} N against πK(R−δ)δ² = {:.2} N, area {:.2} mm² against {:.2}, nodes {} + {}, exact queries {}",
+        res.force.y,
+        f_closed,
+        area * 1e6,
+        PI * (2.0 * r * delta - delta * delta) * 1e6,
+        res.condyles[0].node_count,
+        res.condyles[1].node_count,
+        s.stats().exact_queries
+    );
+    assert!(
+        res.condyles.iter().all(|c| c.node_count > 100),
+        "both halves carry"
+    );
+    assert_eq!(s.stats().exact_queries, 0, "the maps answer every node");
+    assert!((res.force.y / f_closed - 1.0).abs() < 0.01);
+    assert!((area / (PI * (2.0 * r * delta - delta * delta)) - 1.0).abs() < 0.03);
+}

@@ -1728,6 +1728,14 @@ impl ContactModel {
 }
 
 /// Build the two condyles' height maps of a femoral mesh.
+/// How far each condyle's height map reaches across the femur's mid-plane into the
+/// other condyle's half [m]. A node belongs to its condyle by the insert's mid-plane, and
+/// its femur-frame z moves with the femur's medial–lateral translation and rotation, so a
+/// map that stops at the femur's mid-plane leaves the nodes near it to the exact
+/// distance (a sphere's contact patch straddles it). Beyond the femur's own surface
+/// the rays find nothing and the vertices stay unusable, as before.
+const MAP_ACROSS_SPLIT: f64 = 3e-3;
+
 fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Result<CondyleMaps> {
     let b = femur.bounds().ok_or_else(|| Error::Geometry {
         path: "femur".into(),
@@ -1761,9 +1769,9 @@ fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Resul
         let Some(low) = low else { continue };
         let m = 5.0 * c.map_resolution;
         let (zl, zh) = if positive {
-            ((zl - m).max(z_split), zh + m)
+            ((zl - m).max(z_split - MAP_ACROSS_SPLIT), zh + m)
         } else {
-            (zl - m, (zh + m).min(z_split))
+            (zl - m, (zh + m).min(z_split + MAP_ACROSS_SPLIT))
         };
         maps[cond.index()] = HeightMap::build(
             femur,
