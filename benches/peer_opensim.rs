@@ -1,27 +1,44 @@
 //! knee_sim against a peer simulator, OpenSim 4.6 (Simbody's elastic foundation), on the
-//! same contact case, in one invocation (a bench binary that prints figures; not a timed
+//! same contact cases, in one invocation (a bench binary that prints figures; not a timed
 //! test):
 //!
 //!     launch_scripts/setup_opensim_venv.sh       # once: .venv-opensim with the opensim wheel
-//!     cargo bench --bench peer_opensim            # cells 0.25 and 0.2 mm, 3 repetitions
-//!     cargo bench --bench peer_opensim -- --reps 5 --cells 0.0004,0.00025,0.0002
+//!     cargo bench --bench peer_opensim            # sphere at 0.25 and 0.2 mm, GC6 at 0.4 mm
+//!     cargo bench --bench peer_opensim -- --reps 5 --cells 0.0004,0.00025,0.0002 --gc6-cells 0.0004,0.0002
+//!     cargo bench --bench peer_opensim -- --no-gc6     # the sphere only (OpenSim's GC6 run takes ~1 min)
 //!
-//! The case (benches/opensim_peer.py has it in OpenSim's terms): a rigid sphere,
-//! R = 30 mm, carrying the paper's femur mass and inertia, starts at rest just touching a
-//! flat elastic foundation (±6 mm square, 8 mm thick: K = Λ/Ξ ≈ 2.7e11 Pa/m) under a
-//! constant 600 N without gravity or friction, and settles for 0.3 s. knee_sim's foundation
-//! is its node grid at spacing h = the cell size, with the analytic sphere's exact distance;
-//! OpenSim's is a closed slab mesh whose top face has square cells of that size (two
-//! triangles each, springs at their centroids), with Simbody's dissipation set to agree with
-//! knee_sim's Kelvin–Voigt τ = 1e-4 s at the static depth, and Runge–Kutta–Merson at
-//! accuracy 1e-6. Both integrate the same 0.3 s from the same start.
+//! **Sphere on a slab** (benches/opensim_peer.py has it in OpenSim's terms): a rigid
+//! sphere, R = 30 mm, carrying the paper's femur mass and inertia, starts at rest just
+//! touching a flat elastic foundation (±6 mm square, 8 mm thick: K = Λ/Ξ ≈ 2.7e11 Pa/m)
+//! under a constant 600 N without gravity or friction, and settles for 0.3 s. knee_sim runs
+//! it twice: with the analytic sphere's exact distance on a flat node grid at spacing h =
+//! the cell size, and with the sphere as a user would bring it, an STL with 1° facets on a
+//! slab STL, read through `geometry.femur_stl`/`insert_stl` (import, Phong refinement,
+//! height maps with their crease checks, exact-distance fallbacks; `common/faceted.rs`).
+//! OpenSim's foundation is a closed slab mesh whose top face has square cells of that size
+//! (two triangles each, springs at their centroids) under an analytic sphere, with
+//! Simbody's dissipation set to agree with knee_sim's Kelvin–Voigt τ = 1e-4 s at the
+//! static depth, and Runge–Kutta–Merson at accuracy 1e-6. All integrate the same 0.3 s
+//! from the same start. Printed per cell size: wall s per simulated s of each (the median
+//! of `--reps` repetitions, with the range), the ratios (OpenSim / knee_sim: above 1,
+//! knee_sim is ahead), and the settled depths against the closed form √(F/(π·K·R)), so
+//! that the sides are seen to compute the same thing.
 //!
-//! Printed per cell size: wall s per simulated s of each (the median of `--reps`
-//! repetitions, with the range), their ratio (OpenSim / knee_sim: above 1, knee_sim is
-//! ahead), and the settled depth of each against the closed form √(F/(π·K·R)), so that
-//! the two are seen to compute the same thing. The machine is shared: quote the ratio of
-//! medians from one run. The interpreter is `$KNEE_SIM_OPENSIM_PYTHON`, default
-//! `.venv-opensim/bin/python`.
+//! **GC6 under a constant load**: the 6th Grand Challenge "DM" femoral component on its
+//! insert, 2,000 N downward through the femur origin, flexion held at 0, the other five
+//! coordinates free, no friction, ligaments or gravity, 0.1 s from rest at the seat.
+//! knee_sim uses its bundled `gc6_dm` implant (the open articular surfaces, Phong-refined)
+//! at cell size h (`--gc6-cells`, default 0.4 mm); OpenSim the closed "decimated" parts
+//! (`benches/data/gc6_dm`, Simbody takes closed meshes only), springs at the insert's
+//! faces only, RK-Merson at 1e-5, run once (about a minute). Printed for each side: wall
+//! s per simulated s, the ratio, and at the end the contact force, peak pressure, contact
+//! area, nodes (knee_sim) or faces (OpenSim) in contact, the IE rotation and abduction and
+//! the femur origin. Neither side settles within 0.1 s: without friction the femur rocks
+//! in internal–external rotation (OpenSim's 0–1.3°, period ≈ 0.11 s), so the figures are
+//! a snapshot at the same time; the force balances the load on both.
+//!
+//! The machine is shared: quote the ratio of medians from one run. The interpreter is
+//! `$KNEE_SIM_OPENSIM_PYTHON`, default `.venv-opensim/bin/python`.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -31,18 +48,26 @@ use knee_core::contact::{ContactModel, ContactParams, Detection, Sphere};
 use knee_core::dynamics::Wrench;
 use knee_core::friction::ModelName;
 use knee_core::gait::FlexionState;
-use knee_core::geometry::BearingGrid;
+use knee_core::geometry::{BearingGrid, GeometryParams, ImplantKind};
 use knee_core::sim::{EfContact, Input, Model, Simulation};
 use knee_core::SimParams as Params;
 use nalgebra::{Point3, Vector3};
 
-const R: f64 = 0.03;
+#[path = "common/faceted.rs"]
+mod faceted;
+
+const R: f64 = faceted::R;
 const F: f64 = 600.0;
-const THICK: f64 = 0.008;
+const THICK: f64 = faceted::THICK;
 const HALF: f64 = 0.006;
 const T_END: f64 = 0.3;
 
-struct Constant;
+/// The GC6 case's compressive load [N] and simulated time [s].
+const GC6_LOAD: f64 = 2000.0;
+const GC6_T: f64 = 0.1;
+
+/// Flexion held at 0 and a constant downward force [N] through the femur origin.
+struct Constant(f64);
 
 impl Input for Constant {
     fn flexion(&self, _t: f64) -> FlexionState {
@@ -50,29 +75,37 @@ impl Input for Constant {
     }
     fn load(&self, _t: f64) -> Wrench {
         Wrench {
-            force: Vector3::new(0.0, -F, 0.0),
+            force: Vector3::new(0.0, -self.0, 0.0),
             moment: Vector3::zeros(),
         }
     }
 }
 
-/// knee_sim on the case: (wall s per simulated s, settled depth [m], K [Pa/m]).
-fn knee_sim(h: f64) -> (f64, f64, f64) {
+/// knee_sim on the case: (wall s per simulated s, settled depth [m], K [Pa/m]). With
+/// `faceted` the sphere is the 1°-faceted STL of `common/faceted.rs` on a slab STL, read
+/// as any user's files (height maps, their crease checks, exact-distance fallbacks);
+/// else the analytic sphere's exact distance on a flat node grid.
+fn knee_sim(h: f64, faceted: Option<&GeometryParams>) -> (f64, f64, f64) {
     let mut p = Params::default();
     p.ligaments.enabled = false;
     p.friction.model = ModelName::None;
     p.contact.mesh_size = h;
-    let c = ContactParams {
-        detection: Detection::Exact,
-        ..p.contact.clone()
+    let k = p.contact.lambda() / THICK;
+    let model = match faceted {
+        Some(g) => ContactModel::new(&p.contact, g, p.body.side).expect("faceted model"),
+        None => {
+            let c = ContactParams {
+                detection: Detection::Exact,
+                ..p.contact.clone()
+            };
+            let grid = BearingGrid::flat(h, (-HALF, HALF), (-HALF, HALF), THICK);
+            let sphere = Sphere {
+                centre: Point3::origin(),
+                radius: R,
+            };
+            ContactModel::with_surface(grid, Box::new(sphere), None, &c).expect("model")
+        }
     };
-    let k = c.lambda() / THICK;
-    let grid = BearingGrid::flat(h, (-HALF, HALF), (-HALF, HALF), THICK);
-    let sphere = Sphere {
-        centre: Point3::origin(),
-        radius: R,
-    };
-    let model = ContactModel::with_surface(grid, Box::new(sphere), None, &c).expect("model");
     let mut sim = Simulation::new(
         Model::new(&p).expect("params"),
         Some(Box::new(EfContact::new(model))),
@@ -85,40 +118,136 @@ fn knee_sim(h: f64) -> (f64, f64, f64) {
         Vector3::zeros(),
     );
     let t0 = Instant::now();
-    sim.advance_to(&Constant, T_END).expect("integrates");
+    sim.advance_to(&Constant(F), T_END).expect("integrates");
     let wall = t0.elapsed().as_secs_f64();
     (wall / T_END, THICK + R - sim.state.x().y, k)
 }
 
-/// OpenSim on the case: (wall s per simulated s, settled depth [m]).
-fn opensim(python: &PathBuf, script: &PathBuf, h: f64) -> Result<(f64, f64), String> {
+/// Run `opensim_peer.py` with `args` and parse the JSON line it prints.
+fn opensim_json(
+    python: &PathBuf,
+    script: &PathBuf,
+    args: &[&str],
+) -> Result<serde_json::Value, String> {
     let out = Command::new(python)
         .arg(script)
-        .args(["sphere", &h.to_string(), "--time", &T_END.to_string()])
+        .args(args)
         .output()
         .map_err(|e| format!("{}: {e}", python.display()))?;
     if !out.status.success() {
         return Err(format!(
-            "opensim_peer.py failed ({}): {}",
+            "opensim_peer.py {} failed ({}): {}",
+            args.join(" "),
             out.status,
             String::from_utf8_lossy(&out.stderr)
         ));
     }
     let line = String::from_utf8_lossy(&out.stdout);
-    let v: serde_json::Value = serde_json::from_str(line.trim())
-        .map_err(|e| format!("opensim_peer.py printed no JSON ({e}): {line}"))?;
-    let get = |k: &str| v[k].as_f64().ok_or(format!("no {k} in {line}"));
-    Ok((get("wall_per_sim")?, get("depth_m")?))
+    serde_json::from_str(line.trim())
+        .map_err(|e| format!("opensim_peer.py printed no JSON ({e}): {line}"))
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// A number at `path` (keys separated by '/') of the peer's JSON.
+fn num(v: &serde_json::Value, path: &str) -> Result<f64, String> {
+    path.split('/')
+        .fold(v, |v, k| &v[k])
+        .as_f64()
+        .ok_or(format!("no {path} in the peer's output: {v}"))
+}
+
+/// OpenSim on the sphere case: (wall s per simulated s, settled depth [m]).
+fn opensim(python: &PathBuf, script: &PathBuf, h: f64) -> Result<(f64, f64), String> {
+    let v = opensim_json(
+        python,
+        script,
+        &["sphere", &h.to_string(), "--time", &T_END.to_string()],
+    )?;
+    Ok((num(&v, "wall_per_sim")?, num(&v, "depth_m")?))
+}
+
+/// What the GC6 case reports on each side at its end.
+struct Gc6 {
+    wall_per_sim: f64,
+    force_y: f64,
+    peak_pressure: f64,
+    area: f64,
+    in_contact: f64,
+    rotation_deg: f64,
+    abduction_deg: f64,
+    position: Vector3<f64>,
+}
+
+/// knee_sim on the GC6 case: the bundled `gc6_dm` implant at cell size `h` (its open
+/// articular surfaces, Phong-refined), flexion held at 0, a constant `GC6_LOAD` downward
+/// through the femur origin, no ligaments, gravity or friction, from the implant's rest
+/// pose (the seat: where the lowered femur first touches) at rest, for `GC6_T` s.
+fn knee_sim_gc6(h: f64) -> Gc6 {
+    let mut p = Params::default();
+    p.ligaments.enabled = false;
+    p.friction.model = ModelName::None;
+    p.geometry.implant = ImplantKind::Gc6Dm;
+    p.contact.mesh_size = h;
+    let model = ContactModel::new(&p.contact, &p.geometry, p.body.side).expect("GC6 model");
+    let rest = model.rest_state();
+    let mut sim = Simulation::new(
+        Model::new(&p).expect("params"),
+        Some(Box::new(EfContact::new(model))),
+    );
+    sim.state.set(
+        rest.position,
+        Vector3::zeros(),
+        Vector3::zeros(),
+        Vector3::zeros(),
+    );
+    let load = Constant(GC6_LOAD);
+    let t0 = Instant::now();
+    sim.advance_to(&load, GC6_T).expect("integrates");
+    let wall = t0.elapsed().as_secs_f64();
+    sim.evaluate(&load).expect("evaluates");
+    let c = &sim.data.condyles;
+    let q = sim.state.q();
+    Gc6 {
+        wall_per_sim: wall / GC6_T,
+        force_y: c[0].force.y + c[1].force.y,
+        peak_pressure: c[0].max_pressure.max(c[1].max_pressure),
+        area: c[0].area + c[1].area,
+        in_contact: (c[0].node_count + c[1].node_count) as f64,
+        rotation_deg: q[2].to_degrees(),
+        abduction_deg: q[1].to_degrees(),
+        position: sim.state.x(),
+    }
+}
+
+/// OpenSim on the GC6 case (its closed "decimated" parts, springs at the insert's faces).
+fn opensim_gc6(python: &PathBuf, script: &PathBuf) -> Result<Gc6, String> {
+    let t = GC6_T.to_string();
+    let v = opensim_json(python, script, &["gc6", "decimated", "--time", &t])?;
+    Ok(Gc6 {
+        wall_per_sim: num(&v, "wall_per_sim")?,
+        force_y: num(&v, "contact_force_n/Y")?,
+        peak_pressure: num(&v, "peak_pressure_pa")?,
+        area: num(&v, "contact_area_m2")?,
+        in_contact: num(&v, "faces_in_contact")?,
+        rotation_deg: num(&v, "rotation_deg/rotation")?,
+        abduction_deg: num(&v, "rotation_deg/abduction")?,
+        position: Vector3::new(
+            num(&v, "translation_m/X")?,
+            num(&v, "translation_m/Y")?,
+            num(&v, "translation_m/Z")?,
+        ),
+    })
+}
+
+/// Median, smallest and largest of `v`.
+fn spread(v: &mut [f64]) -> (f64, f64, f64) {
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    (v[v.len() / 2], v[0], v[v.len() - 1])
 }
 
 fn main() {
     let mut reps = 3usize;
     let mut cells = vec![0.00025, 0.0002];
+    let mut gc6_cells = vec![0.0004];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -129,6 +258,13 @@ fn main() {
                     .map(|v| v.split(',').filter_map(|s| s.parse().ok()).collect())
                     .unwrap_or(cells)
             }
+            "--gc6-cells" => {
+                gc6_cells = args
+                    .next()
+                    .map(|v| v.split(',').filter_map(|s| s.parse().ok()).collect())
+                    .unwrap_or(gc6_cells)
+            }
+            "--no-gc6" => gc6_cells.clear(),
             _ => {} // cargo bench passes --bench
         }
     }
@@ -149,18 +285,25 @@ fn main() {
         "sphere R = 30 mm on a ±6 mm elastic slab, 600 N, {T_END} s from first touch; {reps} repetitions each (load average {})",
         load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
     );
+    let dir = faceted::temp_dir("peer");
+    if cells.is_empty() {
+        println!("(no sphere cells)");
+    }
+    let stl_case = faceted::write_case(&dir, HALF);
     println!(
-        "| cell h | knee_sim wall/sim s | OpenSim 4.6 wall/sim s | OpenSim / knee_sim | depth knee_sim / OpenSim / closed form [µm] |"
+        "| cell h | knee_sim wall/sim s: analytic sphere | knee_sim: 1°-faceted sphere STL | OpenSim 4.6 wall/sim s (analytic sphere) | OpenSim / knee_sim: analytic, faceted | depth knee_sim analytic / faceted / OpenSim / closed form [µm] |"
     );
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|");
     for &h in &cells {
-        let mut ks = Vec::new();
-        let mut os = Vec::new();
-        let (mut dk, mut dop, mut k) = (0.0, 0.0, 0.0);
+        let (mut ks, mut kf, mut os) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut dk, mut df, mut dop, mut k) = (0.0, 0.0, 0.0, 0.0);
         for _ in 0..reps {
-            let (w, d, kk) = knee_sim(h);
+            let (w, d, kk) = knee_sim(h, None);
             ks.push(w);
             (dk, k) = (d, kk);
+            let (w, d, _) = knee_sim(h, Some(&stl_case));
+            kf.push(w);
+            df = d;
             match opensim(&python, &script, h) {
                 Ok((w, d)) => {
                     os.push(w);
@@ -173,22 +316,68 @@ fn main() {
             }
         }
         let closed = (F / (std::f64::consts::PI * k * R)).sqrt();
-        let (lo_k, hi_k) = (
-            ks.iter().cloned().fold(f64::INFINITY, f64::min),
-            ks.iter().cloned().fold(0.0, f64::max),
-        );
-        let (lo_o, hi_o) = (
-            os.iter().cloned().fold(f64::INFINITY, f64::min),
-            os.iter().cloned().fold(0.0, f64::max),
-        );
-        let (mk, mo) = (median(&mut ks), median(&mut os));
+        let (mk, lo_k, hi_k) = spread(&mut ks);
+        let (mf, lo_f, hi_f) = spread(&mut kf);
+        let (mo, lo_o, hi_o) = spread(&mut os);
         println!(
-            "| {:.2} mm | {mk:.3} ({lo_k:.3}–{hi_k:.3}) | {mo:.2} ({lo_o:.2}–{hi_o:.2}) | {:.1}× | {:.2} / {:.2} / {:.2} |",
+            "| {:.2} mm | {mk:.3} ({lo_k:.3}–{hi_k:.3}) | {mf:.3} ({lo_f:.3}–{hi_f:.3}) | {mo:.2} ({lo_o:.2}–{hi_o:.2}) | {:.1}×, {:.1}× | {:.2} / {:.2} / {:.2} / {:.2} |",
             h * 1e3,
             mo / mk,
+            mo / mf,
             dk * 1e6,
+            df * 1e6,
             dop * 1e6,
             closed * 1e6
         );
     }
+    let _ = std::fs::remove_dir_all(&dir);
+    if gc6_cells.is_empty() {
+        return;
+    }
+    println!();
+    println!(
+        "GC6 \"DM\" femoral component on its insert, {GC6_LOAD} N, flexion held at 0, no friction or ligaments, {GC6_T} s from rest at the seat; knee_sim {reps} repetitions, OpenSim one (its closed parts, at accuracy 1e-5)"
+    );
+    println!(
+        "| side | wall s / sim s | OpenSim / knee_sim | contact force Y [N] | peak pressure [MPa] | area [mm²] | nodes or faces in contact | IE rotation / abduction at the end [°] | femur origin X, Y, Z [mm] |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let os = match opensim_gc6(&python, &script) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("peer_opensim: {e}");
+            std::process::exit(1);
+        }
+    };
+    let row = |label: &str, g: &Gc6, wall: String, ratio: String| {
+        println!(
+            "| {label} | {wall} | {ratio} | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} / {:.2} | {:.2}, {:.2}, {:.2} |",
+            g.force_y,
+            g.peak_pressure * 1e-6,
+            g.area * 1e6,
+            g.in_contact,
+            g.rotation_deg,
+            g.abduction_deg,
+            g.position.x * 1e3,
+            g.position.y * 1e3,
+            g.position.z * 1e3
+        );
+    };
+    for &h in &gc6_cells {
+        let runs: Vec<Gc6> = (0..reps).map(|_| knee_sim_gc6(h)).collect();
+        let mut w: Vec<f64> = runs.iter().map(|g| g.wall_per_sim).collect();
+        let (m, lo, hi) = spread(&mut w);
+        row(
+            &format!("knee_sim, h = {:.1} mm", h * 1e3),
+            &runs[0],
+            format!("{m:.3} ({lo:.3}–{hi:.3})"),
+            format!("{:.0}×", os.wall_per_sim / m),
+        );
+    }
+    row(
+        "OpenSim 4.6",
+        &os,
+        format!("{:.0}", os.wall_per_sim),
+        "–".into(),
+    );
 }
