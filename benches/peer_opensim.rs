@@ -44,84 +44,21 @@ use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
 
-use knee_core::contact::{ContactModel, ContactParams, Detection, Sphere};
-use knee_core::dynamics::Wrench;
+use knee_core::contact::ContactModel;
 use knee_core::friction::ModelName;
-use knee_core::gait::FlexionState;
-use knee_core::geometry::{BearingGrid, GeometryParams, ImplantKind};
-use knee_core::sim::{EfContact, Input, Model, Simulation};
+use knee_core::geometry::ImplantKind;
+use knee_core::sim::{EfContact, Model, Simulation};
 use knee_core::SimParams as Params;
-use nalgebra::{Point3, Vector3};
+use nalgebra::Vector3;
 
 #[path = "common/faceted.rs"]
 mod faceted;
 
-const R: f64 = faceted::R;
-const F: f64 = 600.0;
-const THICK: f64 = faceted::THICK;
-const HALF: f64 = 0.006;
-const T_END: f64 = 0.3;
+use faceted::{Constant, HALF, LOAD as F, R, T_END};
 
 /// The GC6 case's compressive load [N] and simulated time [s].
 const GC6_LOAD: f64 = 2000.0;
 const GC6_T: f64 = 0.1;
-
-/// Flexion held at 0 and a constant downward force [N] through the femur origin.
-struct Constant(f64);
-
-impl Input for Constant {
-    fn flexion(&self, _t: f64) -> FlexionState {
-        FlexionState::default()
-    }
-    fn load(&self, _t: f64) -> Wrench {
-        Wrench {
-            force: Vector3::new(0.0, -self.0, 0.0),
-            moment: Vector3::zeros(),
-        }
-    }
-}
-
-/// knee_sim on the case: (wall s per simulated s, settled depth [m], K [Pa/m]). With
-/// `faceted` the sphere is the 1°-faceted STL of `common/faceted.rs` on a slab STL, read
-/// as any user's files (height maps, their crease checks, exact-distance fallbacks);
-/// else the analytic sphere's exact distance on a flat node grid.
-fn knee_sim(h: f64, faceted: Option<&GeometryParams>) -> (f64, f64, f64) {
-    let mut p = Params::default();
-    p.ligaments.enabled = false;
-    p.friction.model = ModelName::None;
-    p.contact.mesh_size = h;
-    let k = p.contact.lambda() / THICK;
-    let model = match faceted {
-        Some(g) => ContactModel::new(&p.contact, g, p.body.side).expect("faceted model"),
-        None => {
-            let c = ContactParams {
-                detection: Detection::Exact,
-                ..p.contact.clone()
-            };
-            let grid = BearingGrid::flat(h, (-HALF, HALF), (-HALF, HALF), THICK);
-            let sphere = Sphere {
-                centre: Point3::origin(),
-                radius: R,
-            };
-            ContactModel::with_surface(grid, Box::new(sphere), None, &c).expect("model")
-        }
-    };
-    let mut sim = Simulation::new(
-        Model::new(&p).expect("params"),
-        Some(Box::new(EfContact::new(model))),
-    );
-    // off the grid's symmetry lines, as the OpenSim side
-    sim.state.set(
-        Vector3::new(0.37e-4, THICK + R, 0.21e-4),
-        Vector3::zeros(),
-        Vector3::zeros(),
-        Vector3::zeros(),
-    );
-    let t0 = Instant::now();
-    sim.advance_to(&Constant(F), T_END).expect("integrates");
-    let wall = t0.elapsed().as_secs_f64();
-    (wall / T_END, THICK + R - sim.state.x().y, k)
-}
 
 /// Run `opensim_peer.py` with `args` and parse the JSON line it prints.
 fn opensim_json(
@@ -298,12 +235,12 @@ fn main() {
         let (mut ks, mut kf, mut os) = (Vec::new(), Vec::new(), Vec::new());
         let (mut dk, mut df, mut dop, mut k) = (0.0, 0.0, 0.0, 0.0);
         for _ in 0..reps {
-            let (w, d, kk) = knee_sim(h, None);
-            ks.push(w);
-            (dk, k) = (d, kk);
-            let (w, d, _) = knee_sim(h, Some(&stl_case));
-            kf.push(w);
-            df = d;
+            let a = faceted::settle(h, None);
+            ks.push(a.wall_per_sim);
+            (dk, k) = (a.depth, a.stiffness);
+            let f = faceted::settle(h, Some(&stl_case));
+            kf.push(f.wall_per_sim);
+            df = f.depth;
             match opensim(&python, &script, h) {
                 Ok((w, d)) => {
                     os.push(w);

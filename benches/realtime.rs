@@ -7,6 +7,7 @@
 //!     cargo bench --bench realtime -- --gc6       # the bundled GC6 implant as well
 //!     cargo bench --bench realtime -- --friction B2,lugre,dahl --h 0.4   # friction laws side by side
 //!     cargo bench --bench realtime -- --threads 1,2 --h 0.4,0.2        # one and two threads
+//!     cargo bench --bench realtime -- --sphere    # the faceted-sphere STL case as well
 //!
 //! For each h the model is built once, the femur settled on the insert and one cycle run
 //! as warm-up (so the contact lists and caches are in their steady regime); then one
@@ -18,8 +19,17 @@
 //! µs per evaluation (median repetition). The machine is shared: the median is the
 //! figure to quote, and the load average is printed with it. Pin to one core with
 //! `taskset -c 0` in front of cargo for the strictly single-core figure.
+//!
+//! `--sphere` adds a row per h for a user's STL that is not a knee: a sphere (R = 30 mm)
+//! written with 1° facets on a ±6 mm slab STL (`common/faceted.rs`), read through
+//! `geometry.femur_stl`/`insert_stl`, settling under a constant 600 N for 0.3 s from
+//! first touch (no gait: a sphere has nothing to hold it under the gait's moments; the
+//! case `peer_opensim` also runs in OpenSim). Each repetition builds its model anew.
 
 use std::time::Instant;
+
+#[path = "common/faceted.rs"]
+mod faceted;
 
 use knee_core::gait::Gait;
 use knee_core::geometry::ImplantKind;
@@ -32,6 +42,7 @@ fn main() {
     let mut implants = vec![ImplantKind::Builtin];
     let mut frictions = vec!["B2".to_string()];
     let mut threads = vec![1usize];
+    let mut sphere = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -43,6 +54,7 @@ fn main() {
                     .unwrap_or(sizes)
             }
             "--gc6" => implants.push(ImplantKind::Gc6Dm),
+            "--sphere" => sphere = true,
             "--friction" => {
                 frictions = args
                     .next()
@@ -141,4 +153,25 @@ fn main() {
             );
         }
     }
+    if !sphere {
+        return;
+    }
+    let dir = faceted::temp_dir("realtime");
+    let stl = faceted::write_case(&dir, faceted::HALF);
+    for h in &sizes {
+        let mut runs: Vec<faceted::Settled> = (0..reps)
+            .map(|_| faceted::settle(h * 1e-3, Some(&stl)))
+            .collect();
+        runs.sort_by(|a, b| b.wall_per_sim.total_cmp(&a.wall_per_sim));
+        let m = &runs[runs.len() / 2];
+        println!(
+            "| 1°-faceted sphere STL on a slab, 600 N static | none | {h} mm | 1 | {:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | |",
+            1.0 / m.wall_per_sim,
+            1.0 / runs[0].wall_per_sim,
+            1.0 / runs[runs.len() - 1].wall_per_sim,
+            m.evaluations as f64 / faceted::T_END,
+            m.wall_per_sim * faceted::T_END / m.evaluations as f64 * 1e6,
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -331,7 +331,6 @@ fn coherence_gives_the_same_contacts_as_full_passes_on_the_gc6_implant() {
 }
 
 #[path = "../benches/common/faceted.rs"]
-#[allow(dead_code)]
 mod faceted;
 
 /// A sphere brought as STL files (a faceted sphere on a slab, through the import, Phong

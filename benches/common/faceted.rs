@@ -5,17 +5,38 @@
 //!
 //! Femur frame: the sphere's centre at the origin. Insert: a box, base on Y = 0, top at
 //! Y = `THICK`, X and Z within ±`half`.
+//!
+//! [`settle`] runs the static case the benches time: the sphere, carrying the paper's
+//! femur mass and inertia, starts at rest just touching a ±[`HALF`] slab and settles
+//! under a constant [`LOAD`] for [`T_END`], without gravity, friction or ligaments —
+//! with this STL pair, or with the analytic sphere's exact distance on a flat node grid.
+//!
+//! Included by several benches and a test (`#[path]`), each using part of it.
+#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
+use knee_core::contact::{ContactModel, ContactParams, Detection, Sphere};
+use knee_core::dynamics::Wrench;
+use knee_core::friction::ModelName;
+use knee_core::gait::FlexionState;
 use knee_core::geometry::stl::{self, Facet};
-use knee_core::geometry::GeometryParams;
-use nalgebra::Point3;
+use knee_core::geometry::{BearingGrid, GeometryParams};
+use knee_core::sim::{EfContact, Input, Model, Simulation};
+use knee_core::SimParams as Params;
+use nalgebra::{Point3, Vector3};
 
 /// Sphere radius [m].
 pub const R: f64 = 0.03;
 /// Slab thickness [m].
 pub const THICK: f64 = 0.008;
+/// Half-width of the slab of [`settle`] [m].
+pub const HALF: f64 = 0.006;
+/// Load of [`settle`] [N].
+pub const LOAD: f64 = 600.0;
+/// Simulated time of [`settle`] [s].
+pub const T_END: f64 = 0.3;
 /// Facet size of the sphere: latitude and longitude step [deg].
 pub const STEP_DEG: f64 = 1.0;
 
@@ -107,4 +128,78 @@ pub fn write_case_with(dir: &Path, half: f64, step_deg: f64) -> GeometryParams {
 /// A fresh temporary directory for this process's case files.
 pub fn temp_dir(tag: &str) -> PathBuf {
     std::env::temp_dir().join(format!("knee_sim_bench_{tag}_{}", std::process::id()))
+}
+
+/// Flexion held at 0 and a constant downward force [N] through the femur origin.
+pub struct Constant(pub f64);
+
+impl Input for Constant {
+    fn flexion(&self, _t: f64) -> FlexionState {
+        FlexionState::default()
+    }
+    fn load(&self, _t: f64) -> Wrench {
+        Wrench {
+            force: Vector3::new(0.0, -self.0, 0.0),
+            moment: Vector3::zeros(),
+        }
+    }
+}
+
+/// What [`settle`] measured.
+pub struct Settled {
+    /// Wall s per simulated s of the integration.
+    pub wall_per_sim: f64,
+    /// Settled depth [m].
+    pub depth: f64,
+    /// Foundation stiffness K = Λ/Ξ [Pa/m].
+    pub stiffness: f64,
+    /// Right-hand-side evaluations.
+    pub evaluations: u64,
+}
+
+/// The static case at cell size `h` [m]: with `stl` (the geometry of [`write_case`] with
+/// a ±[`HALF`] slab) the faceted sphere read as any user's files (height maps, their
+/// crease checks, exact-distance fallbacks); else the analytic sphere's exact distance
+/// on a flat node grid.
+pub fn settle(h: f64, stl: Option<&GeometryParams>) -> Settled {
+    let mut p = Params::default();
+    p.ligaments.enabled = false;
+    p.friction.model = ModelName::None;
+    p.contact.mesh_size = h;
+    let stiffness = p.contact.lambda() / THICK;
+    let model = match stl {
+        Some(g) => ContactModel::new(&p.contact, g, p.body.side).expect("faceted model"),
+        None => {
+            let c = ContactParams {
+                detection: Detection::Exact,
+                ..p.contact.clone()
+            };
+            let grid = BearingGrid::flat(h, (-HALF, HALF), (-HALF, HALF), THICK);
+            let sphere = Sphere {
+                centre: Point3::origin(),
+                radius: R,
+            };
+            ContactModel::with_surface(grid, Box::new(sphere), None, &c).expect("model")
+        }
+    };
+    let mut sim = Simulation::new(
+        Model::new(&p).expect("params"),
+        Some(Box::new(EfContact::new(model))),
+    );
+    // off the grid's symmetry lines, as the OpenSim side
+    sim.state.set(
+        Vector3::new(0.37e-4, THICK + R, 0.21e-4),
+        Vector3::zeros(),
+        Vector3::zeros(),
+        Vector3::zeros(),
+    );
+    let t0 = Instant::now();
+    sim.advance_to(&Constant(LOAD), T_END).expect("integrates");
+    let wall = t0.elapsed().as_secs_f64();
+    Settled {
+        wall_per_sim: wall / T_END,
+        depth: THICK + R - sim.state.x().y,
+        stiffness,
+        evaluations: sim.stats().evaluations,
+    }
 }
