@@ -8,6 +8,7 @@
 //!     cargo bench --bench realtime -- --friction B2,lugre,dahl --h 0.4   # friction laws side by side
 //!     cargo bench --bench realtime -- --threads 1,2 --h 0.4,0.2        # one and two threads
 //!     cargo bench --bench realtime -- --sphere    # the faceted-sphere STL case as well
+//!     cargo bench --bench realtime -- --sphere-only --facets 3 --h 0.2 --reps 1   # that alone
 //!
 //! For each h the model is built once, the femur settled on the insert and one cycle run
 //! as warm-up (so the contact lists and caches are in their steady regime); then one
@@ -21,7 +22,7 @@
 //! `taskset -c 0` in front of cargo for the strictly single-core figure.
 //!
 //! `--sphere` adds a row per h for a user's STL that is not a knee: a sphere (R = 30 mm)
-//! written with 1° facets on a ±6 mm slab STL (`common/faceted.rs`), read through
+//! written with 1° facets (`--facets DEG`) on a ±6 mm slab STL (`common/faceted.rs`), read through
 //! `geometry.femur_stl`/`insert_stl`, settling under a constant 600 N for 0.3 s from
 //! first touch (no gait: a sphere has nothing to hold it under the gait's moments; the
 //! case `peer_opensim` also runs in OpenSim). Each repetition builds its model anew.
@@ -43,6 +44,7 @@ fn main() {
     let mut frictions = vec!["B2".to_string()];
     let mut threads = vec![1usize];
     let mut sphere = false;
+    let mut facets = faceted::STEP_DEG;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -55,6 +57,11 @@ fn main() {
             }
             "--gc6" => implants.push(ImplantKind::Gc6Dm),
             "--sphere" => sphere = true,
+            "--sphere-only" => {
+                sphere = true;
+                implants.clear();
+            }
+            "--facets" => facets = args.next().and_then(|v| v.parse().ok()).unwrap_or(facets),
             "--friction" => {
                 frictions = args
                     .next()
@@ -157,7 +164,7 @@ fn main() {
         return;
     }
     let dir = faceted::temp_dir("realtime");
-    let stl = faceted::write_case(&dir, faceted::HALF);
+    let stl = faceted::write_case_with(&dir, faceted::HALF, facets);
     for h in &sizes {
         let mut runs: Vec<faceted::Settled> = (0..reps)
             .map(|_| faceted::settle(h * 1e-3, Some(&stl)))
@@ -165,7 +172,7 @@ fn main() {
         runs.sort_by(|a, b| b.wall_per_sim.total_cmp(&a.wall_per_sim));
         let m = &runs[runs.len() / 2];
         println!(
-            "| 1°-faceted sphere STL on a slab, 600 N static | none | {h} mm | 1 | {:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | |",
+            "| {facets}°-faceted sphere STL on a slab, 600 N static | none | {h} mm | 1 | {:.2} ({:.2}–{:.2}) | {:.0} | {:.1} | |",
             1.0 / m.wall_per_sim,
             1.0 / runs[0].wall_per_sim,
             1.0 / runs[runs.len() - 1].wall_per_sim,
