@@ -38,7 +38,23 @@ merged exactly (Simbody's STL reader leaves edges unshared: "each edge must be s
 exactly two faces"). Integrator: Runge-Kutta-Merson, accuracy 1e-5, steps capped at 1e-3 s.
 
     python opensim_peer.py gc6 decimated [--time 0.1] [--accuracy 1e-5] [--max-step 1e-3]
-                                         [--mesh-dir DIR]
+                                         [--mesh-dir DIR] [--thickness XI]
+
+The case gc6-gait: the same parts and foundation under a gait given as knee_sim's gait CSV
+(time, flexion [rad], fx fy fz [N], mx my mz [N m]: the load on the femur about its origin,
+knee_sim's global frame): the flexion becomes a coordinate prescribed by a cubic spline
+through the samples, the loads a PrescribedForce with piecewise-linear force and torque
+functions (in the files' frame: x and z negated), as knee_sim interpolates them. The run
+starts at --t-start with the femur origin at --start (knee_sim's frames; the bench passes
+knee_sim's own start, the seat at the height where the contact carries that instant's
+load) and lasts --time.
+
+    python opensim_peer.py gc6-gait GAIT.csv [--t-start 0.12] [--time 0.1]
+                                     [--start X,Y,Z] [--thickness XI]
+
+--thickness sets the foundation's Xi for the gc6 cases (K = L/Xi): Simbody's foundation has
+one stiffness per mesh, so the bench passes knee_sim's insert thickness under the contact,
+weighted by each node's force.
 
 Its pose is reported in knee_sim's frames: X anterior, Y superior, Z lateral-positive (a
 right knee: knee_sim's (x, y, z) = (-x, y, -z) of the files' frame, "rotate_y_180"), the
@@ -225,12 +241,12 @@ def add_load(model, body, fy):
     model.addForce(pf)
 
 
-def integrate(model, state, t_end, accuracy, max_step):
+def integrate(model, state, t_end, accuracy, max_step, t_start=0.0):
     manager = osim.Manager(model)
     manager.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
     manager.setIntegratorAccuracy(accuracy)
     manager.setIntegratorMaximumStepSize(max_step)
-    state.setTime(0.0)
+    state.setTime(t_start)
     manager.initialize(state)
     t0 = time.perf_counter()
     state = manager.integrate(t_end)
@@ -296,12 +312,13 @@ def gc6_seat(fem, ins, h=2.5e-4):
     return best
 
 
-def gc6_joint(model, body):
+def gc6_joint(model, body, flexion=None):
     """The femur's joint: translations along knee_sim's X, Y, Z, then abduction about X and
-    rotation about Y (rotation1, flexion about Z, has no coordinate: a constant 0; every
-    axis needs a function, or the CustomJoint crashes)."""
+    rotation about Y. Flexion about Z (rotation1) is a constant 0 without a coordinate, or,
+    with `flexion` (an OpenSim function of time [rad]), a coordinate "flexion" prescribed
+    by it. Every axis needs a function, or the CustomJoint crashes."""
     st = osim.SpatialTransform()
-    names = [None, "abduction", "rotation", "X", "Y", "Z"]
+    names = ["flexion" if flexion is not None else None, "abduction", "rotation", "X", "Y", "Z"]
     axes = [KS_AXES[2], KS_AXES[0], KS_AXES[1], KS_AXES[0], KS_AXES[1], KS_AXES[2]]
     for i, (name, axis) in enumerate(zip(names, axes)):
         ta = st.updTransformAxis(i)
@@ -314,6 +331,12 @@ def gc6_joint(model, body):
     joint = osim.CustomJoint("knee", model.getGround(), osim.Vec3(0), osim.Vec3(0),
                              body, osim.Vec3(0), osim.Vec3(0), st)
     model.addJoint(joint)
+    if flexion is not None:
+        c = joint.upd_coordinates(0)
+        c.setRangeMin(-math.pi)
+        c.setRangeMax(math.pi)
+        c.set_prescribed(True)
+        c.setPrescribedFunction(flexion)
     return joint
 
 
@@ -364,7 +387,33 @@ def gc6_depths(ins, fem_g, t_max=1e-3):
     return depth, area, nrm
 
 
-def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
+def gait_functions(path):
+    """knee_sim's gait CSV (time [s], flexion [rad], fx fy fz [N], mx my mz [N m], knee_sim's
+    global frame, the load on the femur about its origin) as OpenSim functions of time: the
+    flexion as a cubic spline, the force and torque in the files' frame (x, z negated) as
+    piecewise-linear functions, as knee_sim interpolates them."""
+    d = np.loadtxt(path, delimiter=",", skiprows=1)
+    t = d[:, 0]
+    flex = osim.SimmSpline()
+    for ti, v in zip(t, d[:, 1]):
+        flex.addPoint(float(ti), float(v))
+
+    def linear(col, sign):
+        f = osim.PiecewiseLinearFunction()
+        for ti, v in zip(t, d[:, col]):
+            f.addPoint(float(ti), float(sign * v))
+        return f
+    force = [linear(2, -1.0), linear(3, 1.0), linear(4, -1.0)]
+    torque = [linear(5, -1.0), linear(6, 1.0), linear(7, -1.0)]
+    return flex, force, torque
+
+
+def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir, gait=None, t_start=0.0, start=None,
+             xi=XI):
+    """The gc6 case; with `gait` (a knee_sim gait CSV) the gc6-gait case from `t_start`
+    to `t_end` [s], from `start` = (X, Y, Z) [m] in knee_sim's frames if given. The
+    foundation's thickness is `xi` [m] (K = L/xi)."""
+    k = LAMBDA / xi
     tmp = tempfile.mkdtemp()
     parts = {}
     for key, stem in (("femur", "Femoral_Component"), ("insert", "Tibial_Insert")):
@@ -380,25 +429,42 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
     model.setGravity(osim.Vec3(0, 0, 0))
     body = osim.Body("femur", MASS, osim.Vec3(0), osim.Inertia(*INERTIA))
     model.addBody(body)
-    joint = gc6_joint(model, body)
+    flexion = None
+    if gait is not None:
+        flexion, force_f, torque_f = gait_functions(gait)
+    joint = gc6_joint(model, body, flexion)
     model.addContactGeometry(osim.ContactMesh(parts["insert"][2], osim.Vec3(0), osim.Vec3(0),
                                               model.getGround(), "insert"))
     model.addContactGeometry(osim.ContactMesh(parts["femur"][2], osim.Vec3(0), osim.Vec3(0),
                                               body, "femur_mesh"))
-    x_ref = GC6_LOAD / (K * GC6_AREA)
+    x_ref = GC6_LOAD / (k * GC6_AREA)
     xml = os.path.join(tmp, "foundation.xml")
     with open(xml, "w") as f:
-        f.write(GC6_FOUNDATION_XML % {"k": 2.0 * K, "c": TAU / x_ref})
+        f.write(GC6_FOUNDATION_XML % {"k": 2.0 * k, "c": TAU / x_ref})
     ef = osim.ElasticFoundationForce.safeDownCast(osim.OpenSimObject.makeObjectFromFile(xml))
     model.addForce(ef)
-    add_load(model, body, -GC6_LOAD)
+    if gait is None:
+        add_load(model, body, -GC6_LOAD)
+    else:
+        pf = osim.PrescribedForce("load", body)
+        pf.setForceFunctions(*force_f)
+        pf.setTorqueFunctions(*torque_f)
+        pf.setForceIsInGlobalFrame(True)
+        pf.setPointIsInGlobalFrame(False)
+        model.addForce(pf)
     state = model.initSystem()
-    coord = {joint.get_coordinates(i).getName(): joint.upd_coordinates(i) for i in range(5)}
+    n = joint.numCoordinates()
+    coord = {joint.get_coordinates(i).getName(): joint.upd_coordinates(i) for i in range(n)}
     # the seat in knee_sim's axes: X = -dx, Z = -dz of the files' frame
-    coord["X"].setValue(state, -dx)
-    coord["Y"].setValue(state, lift)
-    coord["Z"].setValue(state, -dz)
-    manager, state, wall, steps = integrate(model, state, t_end, accuracy, max_step)
+    x0, y0, z0 = start if start is not None else (-dx, lift, -dz)
+    coord["X"].setValue(state, x0)
+    coord["Y"].setValue(state, y0)
+    coord["Z"].setValue(state, z0)
+    if gait is not None:
+        state.setTime(t_start)
+        coord["flexion"].setValue(state, flexion.calcValue(osim.Vector(1, t_start)))
+    manager, state, wall, steps = integrate(model, state, t_end, accuracy, max_step, t_start)
+    span = t_end - t_start
 
     # the final pose in knee_sim's frames: P = diag(-1, 1, -1) maps the files' frame to it
     model.realizeDynamics(state)
@@ -420,7 +486,7 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
     # settled: the last 20 % of the run
     table = manager.getStatesTable()
     times = np.array(table.getIndependentColumn())
-    tail = times >= 0.8 * times[-1]
+    tail = times >= t_start + 0.8 * span
     ranges = {}
     for name in ("X", "Y", "Z", "abduction", "rotation"):
         col = table.getDependentColumn("/jointset/knee/%s/value" % name).to_numpy()
@@ -428,12 +494,13 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
     settled = (max(ranges[n] for n in ("X", "Y", "Z")) < 5e-7
                and max(ranges["abduction"], ranges["rotation"]) < 1e-4)
     return {
-        "case": "gc6", "mesh": mesh,
+        "case": "gc6" if gait is None else "gc6-gait", "mesh": mesh,
         "faces": {"femur": len(fem), "insert": len(ins)},
-        "sim_s": t_end, "wall_s": wall, "wall_per_sim": wall / t_end, "steps": steps,
+        "t_start_s": t_start, "t_end_s": t_end,
+        "sim_s": span, "wall_s": wall, "wall_per_sim": wall / span, "steps": steps,
         "accuracy": accuracy, "max_step_s": max_step,
-        "load_n": GC6_LOAD, "stiffness_n_m3": K, "x_ref_m": x_ref,
-        "start_m": {"X": 0.0 - dx, "Y": float(lift), "Z": 0.0 - dz},
+        "load_n": GC6_LOAD if gait is None else None, "stiffness_n_m3": k, "thickness_m": xi, "x_ref_m": x_ref,
+        "start_m": {"X": float(x0), "Y": float(y0), "Z": float(z0)},
         "frame": "knee_sim: X anterior, Y superior, Z lateral (right knee)",
         "translation_m": {"X": p_ks[0], "Y": p_ks[1], "Z": p_ks[2]},
         "rotation_rad": {"flexion": flexion, "abduction": abduction, "rotation": rotation},
@@ -443,8 +510,8 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
         "contact_force_n": {"X": -force["foundation.femur.force.X"],
                             "Y": force["foundation.femur.force.Y"],
                             "Z": -force["foundation.femur.force.Z"]},
-        "spring_force_y_n": float(np.sum(K * area[on] * depth[on] * nrm[on, 1])),
-        "peak_pressure_pa": float(K * depth.max()),
+        "spring_force_y_n": float(np.sum(k * area[on] * depth[on] * nrm[on, 1])),
+        "peak_pressure_pa": float(k * depth.max()),
         "contact_area_m2": float(area[on].sum()),
         "faces_in_contact": int(on.sum()),
         "max_depth_m": float(depth.max()),
@@ -456,19 +523,33 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir):
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["sphere", "gc6"])
+    ap.add_argument("case", choices=["sphere", "gc6", "gc6-gait"])
     ap.add_argument("arg", help="sphere: the slab's cell size [m]; gc6: the mesh pair, "
-                    "decimated (<mesh-dir>/{Femoral_Component,Tibial_Insert}_decimated.stl)")
-    ap.add_argument("--time", type=float, help="simulated time [s] (sphere 0.3, gc6 0.1)")
+                    "decimated (<mesh-dir>/{Femoral_Component,Tibial_Insert}_decimated.stl); "
+                    "gc6-gait: knee_sim's gait CSV (time,flexion,fx,fy,fz,mx,my,mz; SI)")
+    ap.add_argument("--time", type=float,
+                    help="simulated time [s] (sphere 0.3, gc6 and gc6-gait 0.1)")
+    ap.add_argument("--t-start", type=float, default=0.12,
+                    help="gc6-gait: the gait time the run starts at [s] (0.12)")
+    ap.add_argument("--start", help="gc6-gait: the femur origin X,Y,Z at the start [m], "
+                    "knee_sim's frames (default: where it just touches, at the seat)")
     ap.add_argument("--accuracy", type=float, help="integrator accuracy (sphere 1e-6, gc6 1e-5)")
     ap.add_argument("--max-step", type=float, default=1e-3, help="largest step [s]")
     ap.add_argument("--mesh-dir", default=GC6_DIR, help="gc6: the meshes' folder")
+    ap.add_argument("--thickness", type=float, default=XI,
+                    help="gc6, gc6-gait: the foundation's thickness Xi [m] (K = L/Xi; 0.008)")
     a = ap.parse_args()
     osim.Logger.setLevelString("error")
     if a.case == "sphere":
         out = case_sphere(float(a.arg), a.time or 0.3, a.accuracy or 1e-6, a.max_step)
+    elif a.case == "gc6":
+        out = case_gc6(a.arg, a.time or 0.1, a.accuracy or 1e-5, a.max_step, a.mesh_dir,
+                       xi=a.thickness)
     else:
-        out = case_gc6(a.arg, a.time or 0.1, a.accuracy or 1e-5, a.max_step, a.mesh_dir)
+        start = tuple(float(v) for v in a.start.split(",")) if a.start else None
+        t1 = a.t_start + (a.time or 0.1)
+        out = case_gc6("decimated", t1, a.accuracy or 1e-5, a.max_step, a.mesh_dir,
+                       gait=a.arg, t_start=a.t_start, start=start, xi=a.thickness)
     out["opensim"] = osim.GetVersion()
     print(json.dumps(out))
 

@@ -3,7 +3,7 @@
 //! test):
 //!
 //!     launch_scripts/setup_opensim_venv.sh       # once: .venv-opensim with the opensim wheel
-//!     cargo bench --bench peer_opensim            # sphere at 0.25 and 0.2 mm, GC6 at 0.4 mm
+//!     cargo bench --bench peer_opensim            # sphere at 0.25 and 0.2 mm, GC6 at 0.4 and 0.2 mm
 //!     cargo bench --bench peer_opensim -- --reps 5 --cells 0.0004,0.00025,0.0002 --gc6-cells 0.0004,0.0002
 //!     cargo bench --bench peer_opensim -- --no-gc6     # the sphere only (OpenSim's GC6 run takes ~1 min)
 //!
@@ -27,15 +27,22 @@
 //! **GC6 under a constant load**: the 6th Grand Challenge "DM" femoral component on its
 //! insert, 2,000 N downward through the femur origin, flexion held at 0, the other five
 //! coordinates free, no friction, ligaments or gravity, 0.1 s from rest at the seat.
-//! knee_sim uses its bundled `gc6_dm` implant (the open articular surfaces, Phong-refined)
-//! at cell size h (`--gc6-cells`, default 0.4 mm); OpenSim the closed "decimated" parts
-//! (`benches/data/gc6_dm`, Simbody takes closed meshes only), springs at the insert's
-//! faces only, RK-Merson at 1e-5, run once (about a minute). Printed for each side: wall
-//! s per simulated s, the ratio, and at the end the contact force, peak pressure, contact
-//! area, nodes (knee_sim) or faces (OpenSim) in contact, the IE rotation and abduction and
-//! the femur origin. Neither side settles within 0.1 s: without friction the femur rocks
-//! in internal–external rotation (OpenSim's 0–1.3°, period ≈ 0.11 s), so the figures are
-//! a snapshot at the same time; the force balances the load on both.
+//! **GC6 under the walking load**: the same, but the built-in gait's flexion (prescribed)
+//! and its loads (fx, fy, mx, my about the femur origin) from t = 0.12 s, so that the
+//! first load peak (0.165 s) falls in the 0.1 s run; the femur starts at the seat at the
+//! height where knee_sim's contact carries that instant's load, and OpenSim starts there
+//! too. knee_sim uses its bundled `gc6_dm` implant (the open articular surfaces,
+//! Phong-refined) at cell size h (`--gc6-cells`, default 0.4 and 0.2 mm); OpenSim the
+//! closed "decimated" parts (`benches/data/gc6_dm`, Simbody takes closed meshes only),
+//! springs at the insert's faces only, RK-Merson at 1e-5, run once per case (one to
+//! three minutes). Simbody's foundation has one stiffness per mesh, so OpenSim's Ξ is
+//! knee_sim's insert thickness under the contact, weighted by each node's force (about
+//! 6 mm; knee_sim's K = Λ/Ξ varies node by node). Printed for each side: wall s per
+//! simulated s, the ratio, and at the end the contact force, peak pressure, contact area,
+//! nodes (knee_sim) or faces (OpenSim) in contact, the flexion, IE rotation and
+//! abduction, the femur origin and Ξ. Without friction the femur does not settle within
+//! 0.1 s (it rocks slowly in internal–external rotation), so the figures are a snapshot
+//! of the two trajectories at the same time.
 //!
 //! The machine is shared: quote the ratio of medians from one run. The interpreter is
 //! `$KNEE_SIM_OPENSIM_PYTHON`, default `.venv-opensim/bin/python`.
@@ -44,10 +51,10 @@ use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
 
-use knee_core::contact::ContactModel;
 use knee_core::friction::ModelName;
+use knee_core::gait::Gait;
 use knee_core::geometry::ImplantKind;
-use knee_core::sim::{EfContact, Model, Simulation};
+use knee_core::sim::{Input, Simulation};
 use knee_core::SimParams as Params;
 use nalgebra::Vector3;
 
@@ -102,69 +109,139 @@ fn opensim(python: &PathBuf, script: &PathBuf, h: f64) -> Result<(f64, f64), Str
     Ok((num(&v, "wall_per_sim")?, num(&v, "depth_m")?))
 }
 
-/// What the GC6 case reports on each side at its end.
+/// What the GC6 cases report on each side at their end.
 struct Gc6 {
     wall_per_sim: f64,
     force_y: f64,
     peak_pressure: f64,
     area: f64,
     in_contact: f64,
+    flexion_deg: f64,
     rotation_deg: f64,
     abduction_deg: f64,
     position: Vector3<f64>,
+    /// Where the femur origin started [m].
+    start: Vector3<f64>,
+    /// knee_sim: the insert's thickness Ξ under the contact at the start, weighted by
+    /// each node's force [m] (OpenSim's foundation is given this one Ξ).
+    thickness: f64,
 }
 
-/// knee_sim on the GC6 case: the bundled `gc6_dm` implant at cell size `h` (its open
-/// articular surfaces, Phong-refined), flexion held at 0, a constant `GC6_LOAD` downward
-/// through the femur origin, no ligaments, gravity or friction, from the implant's rest
-/// pose (the seat: where the lowered femur first touches) at rest, for `GC6_T` s.
-fn knee_sim_gc6(h: f64) -> Gc6 {
+/// The built-in gait's window of the gait case: its start [s] (the first load peak, at
+/// 0.165 s, lies inside the `GC6_T` that follows).
+const GAIT_T0: f64 = 0.12;
+
+/// knee_sim on a GC6 case: the bundled `gc6_dm` implant at cell size `h` (its open
+/// articular surfaces, Phong-refined), no ligaments, gravity or friction, for `GC6_T` s.
+/// Without `gait`: flexion held at 0, a constant `GC6_LOAD` downward through the femur
+/// origin, from the implant's rest pose (the seat: where the lowered femur first touches)
+/// at rest. With `gait`: the built-in gait's flexion and loads from `GAIT_T0`, the femur
+/// placed at the seat at the height where the contact carries that instant's load.
+fn knee_sim_gc6(h: f64, gait: bool) -> Gc6 {
     let mut p = Params::default();
     p.ligaments.enabled = false;
     p.friction.model = ModelName::None;
     p.geometry.implant = ImplantKind::Gc6Dm;
     p.contact.mesh_size = h;
-    let model = ContactModel::new(&p.contact, &p.geometry, p.body.side).expect("GC6 model");
-    let rest = model.rest_state();
-    let mut sim = Simulation::new(
-        Model::new(&p).expect("params"),
-        Some(Box::new(EfContact::new(model))),
-    );
-    sim.state.set(
-        rest.position,
-        Vector3::zeros(),
-        Vector3::zeros(),
-        Vector3::zeros(),
-    );
-    let load = Constant(GC6_LOAD);
+    let mut sim = Simulation::from_params(&p).expect("GC6 model");
+    let input: Box<dyn Input> = if gait {
+        Box::new(Gait::builtin(&p.gait).expect("built-in gait"))
+    } else {
+        Box::new(Constant(GC6_LOAD))
+    };
+    let (t_start, t_end) = if gait {
+        (GAIT_T0, GAIT_T0 + GC6_T)
+    } else {
+        (0.0, GC6_T)
+    };
+    if gait {
+        sim.state.t = t_start;
+        sim.rest_on_insert(input.as_ref())
+            .expect("rest on the insert");
+    }
+    let start = sim.state.x();
+    sim.evaluate(input.as_ref()).expect("evaluates");
+    let contacts = sim.contact.as_ref().expect("contact").contacts();
+    let (mut fw, mut w) = (0.0, 0.0);
+    for c in contacts {
+        let f = c.pressure * c.area;
+        fw += f * sim.wear_nodes[c.index as usize].thickness;
+        w += f;
+    }
+    // the seat carries no load before the run: use the pressed contact's nodes then
+    let thickness = if w > 0.0 { fw / w } else { f64::NAN };
     let t0 = Instant::now();
-    sim.advance_to(&load, GC6_T).expect("integrates");
+    sim.advance_to(input.as_ref(), t_end).expect("integrates");
     let wall = t0.elapsed().as_secs_f64();
-    sim.evaluate(&load).expect("evaluates");
+    sim.evaluate(input.as_ref()).expect("evaluates");
     let c = &sim.data.condyles;
     let q = sim.state.q();
+    let thickness = if thickness.is_nan() {
+        let contacts = sim.contact.as_ref().expect("contact").contacts();
+        let f: f64 = contacts.iter().map(|c| c.pressure * c.area).sum();
+        contacts
+            .iter()
+            .map(|c| c.pressure * c.area * sim.wear_nodes[c.index as usize].thickness)
+            .sum::<f64>()
+            / f
+    } else {
+        thickness
+    };
     Gc6 {
-        wall_per_sim: wall / GC6_T,
+        wall_per_sim: wall / (t_end - t_start),
         force_y: c[0].force.y + c[1].force.y,
         peak_pressure: c[0].max_pressure.max(c[1].max_pressure),
         area: c[0].area + c[1].area,
         in_contact: (c[0].node_count + c[1].node_count) as f64,
+        flexion_deg: q[0].to_degrees(),
         rotation_deg: q[2].to_degrees(),
         abduction_deg: q[1].to_degrees(),
         position: sim.state.x(),
+        start,
+        thickness,
     }
 }
 
-/// OpenSim on the GC6 case (its closed "decimated" parts, springs at the insert's faces).
-fn opensim_gc6(python: &PathBuf, script: &PathBuf) -> Result<Gc6, String> {
+/// OpenSim on a GC6 case (its closed "decimated" parts, springs at the insert's faces,
+/// the foundation `thickness` [m]); with `gait` the gait case from knee_sim's `start`.
+fn opensim_gc6(
+    python: &PathBuf,
+    script: &PathBuf,
+    thickness: f64,
+    gait: Option<(&std::path::Path, Vector3<f64>)>,
+) -> Result<Gc6, String> {
     let t = GC6_T.to_string();
-    let v = opensim_json(python, script, &["gc6", "decimated", "--time", &t])?;
+    let xi = thickness.to_string();
+    let v = match gait {
+        None => opensim_json(
+            python,
+            script,
+            &["gc6", "decimated", "--time", &t, "--thickness", &xi],
+        )?,
+        Some((csv, s)) => opensim_json(
+            python,
+            script,
+            &[
+                "gc6-gait",
+                &csv.display().to_string(),
+                "--t-start",
+                &GAIT_T0.to_string(),
+                "--time",
+                &t,
+                "--start",
+                &format!("{},{},{}", s.x, s.y, s.z),
+                "--thickness",
+                &xi,
+            ],
+        )?,
+    };
     Ok(Gc6 {
         wall_per_sim: num(&v, "wall_per_sim")?,
         force_y: num(&v, "contact_force_n/Y")?,
         peak_pressure: num(&v, "peak_pressure_pa")?,
         area: num(&v, "contact_area_m2")?,
         in_contact: num(&v, "faces_in_contact")?,
+        flexion_deg: num(&v, "rotation_deg/flexion")?,
         rotation_deg: num(&v, "rotation_deg/rotation")?,
         abduction_deg: num(&v, "rotation_deg/abduction")?,
         position: Vector3::new(
@@ -172,6 +249,12 @@ fn opensim_gc6(python: &PathBuf, script: &PathBuf) -> Result<Gc6, String> {
             num(&v, "translation_m/Y")?,
             num(&v, "translation_m/Z")?,
         ),
+        start: Vector3::new(
+            num(&v, "start_m/X")?,
+            num(&v, "start_m/Y")?,
+            num(&v, "start_m/Z")?,
+        ),
+        thickness,
     })
 }
 
@@ -184,7 +267,7 @@ fn spread(v: &mut [f64]) -> (f64, f64, f64) {
 fn main() {
     let mut reps = 3usize;
     let mut cells = vec![0.00025, 0.0002];
-    let mut gc6_cells = vec![0.0004];
+    let mut gc6_cells = vec![0.0004, 0.0002];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -271,50 +354,79 @@ fn main() {
     if gc6_cells.is_empty() {
         return;
     }
-    println!();
-    println!(
-        "GC6 \"DM\" femoral component on its insert, {GC6_LOAD} N, flexion held at 0, no friction or ligaments, {GC6_T} s from rest at the seat; knee_sim {reps} repetitions, OpenSim one (its closed parts, at accuracy 1e-5)"
-    );
-    println!(
-        "| side | wall s / sim s | OpenSim / knee_sim | contact force Y [N] | peak pressure [MPa] | area [mm²] | nodes or faces in contact | IE rotation / abduction at the end [°] | femur origin X, Y, Z [mm] |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    let os = match opensim_gc6(&python, &script) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("peer_opensim: {e}");
-            std::process::exit(1);
+    // the built-in gait's samples, for OpenSim's prescribed flexion and loads
+    let gait_csv = faceted::temp_dir("peer_gait").with_extension("csv");
+    Gait::builtin(&Params::default().gait)
+        .expect("built-in gait")
+        .write_csv_file(&gait_csv)
+        .expect("gait CSV");
+    for gait in [false, true] {
+        println!();
+        if gait {
+            println!(
+                "GC6 \"DM\" under the built-in walking gait from {GAIT_T0} s (the first load peak at 0.165 s inside), flexion and loads prescribed, no friction or ligaments, {GC6_T} s from rest at the seat under that instant's load"
+            );
+        } else {
+            println!(
+                "GC6 \"DM\" femoral component on its insert, {GC6_LOAD} N, flexion held at 0, no friction or ligaments, {GC6_T} s from rest at the seat"
+            );
         }
-    };
-    let row = |label: &str, g: &Gc6, wall: String, ratio: String| {
         println!(
-            "| {label} | {wall} | {ratio} | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} / {:.2} | {:.2}, {:.2}, {:.2} |",
-            g.force_y,
-            g.peak_pressure * 1e-6,
-            g.area * 1e6,
-            g.in_contact,
-            g.rotation_deg,
-            g.abduction_deg,
-            g.position.x * 1e3,
-            g.position.y * 1e3,
-            g.position.z * 1e3
+            "(knee_sim {reps} repetitions; OpenSim one, its closed parts at accuracy 1e-5, its foundation Ξ = knee_sim's force-weighted Ξ under the contact)"
         );
-    };
-    for &h in &gc6_cells {
-        let runs: Vec<Gc6> = (0..reps).map(|_| knee_sim_gc6(h)).collect();
-        let mut w: Vec<f64> = runs.iter().map(|g| g.wall_per_sim).collect();
-        let (m, lo, hi) = spread(&mut w);
+        println!(
+            "| side | wall s / sim s | OpenSim / knee_sim | contact force Y [N] | peak pressure [MPa] | area [mm²] | nodes or faces in contact | flexion / IE rotation / abduction at the end [°] | femur origin X, Y, Z [mm] | Ξ [mm] |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|");
+        let runs: Vec<Vec<Gc6>> = gc6_cells
+            .iter()
+            .map(|&h| (0..reps).map(|_| knee_sim_gc6(h, gait)).collect())
+            .collect();
+        let first = &runs[0][0];
+        let os = match opensim_gc6(
+            &python,
+            &script,
+            first.thickness,
+            gait.then_some((gait_csv.as_path(), first.start)),
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("peer_opensim: {e}");
+                std::process::exit(1);
+            }
+        };
+        let row = |label: &str, g: &Gc6, wall: String, ratio: String| {
+            println!(
+                "| {label} | {wall} | {ratio} | {:.0} | {:.1} | {:.0} | {:.0} | {:.2} / {:.2} / {:.2} | {:.2}, {:.2}, {:.2} | {:.2} |",
+                g.force_y,
+                g.peak_pressure * 1e-6,
+                g.area * 1e6,
+                g.in_contact,
+                g.flexion_deg,
+                g.rotation_deg,
+                g.abduction_deg,
+                g.position.x * 1e3,
+                g.position.y * 1e3,
+                g.position.z * 1e3,
+                g.thickness * 1e3
+            );
+        };
+        for (h, runs) in gc6_cells.iter().zip(&runs) {
+            let mut w: Vec<f64> = runs.iter().map(|g| g.wall_per_sim).collect();
+            let (m, lo, hi) = spread(&mut w);
+            row(
+                &format!("knee_sim, h = {:.1} mm", h * 1e3),
+                &runs[0],
+                format!("{m:.3} ({lo:.3}–{hi:.3})"),
+                format!("{:.0}×", os.wall_per_sim / m),
+            );
+        }
         row(
-            &format!("knee_sim, h = {:.1} mm", h * 1e3),
-            &runs[0],
-            format!("{m:.3} ({lo:.3}–{hi:.3})"),
-            format!("{:.0}×", os.wall_per_sim / m),
+            "OpenSim 4.6",
+            &os,
+            format!("{:.0}", os.wall_per_sim),
+            "–".into(),
         );
     }
-    row(
-        "OpenSim 4.6",
-        &os,
-        format!("{:.0}", os.wall_per_sim),
-        "–".into(),
-    );
+    let _ = std::fs::remove_file(&gait_csv);
 }
