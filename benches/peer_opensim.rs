@@ -47,215 +47,24 @@
 //! The machine is shared: quote the ratio of medians from one run. The interpreter is
 //! `$KNEE_SIM_OPENSIM_PYTHON`, default `.venv-opensim/bin/python`.
 
-use std::path::PathBuf;
-use std::process::Command;
-use std::time::Instant;
-
-use knee_core::friction::ModelName;
-use knee_core::gait::Gait;
-use knee_core::geometry::ImplantKind;
-use knee_core::sim::{Input, Simulation};
-use knee_core::SimParams as Params;
-use nalgebra::Vector3;
+use std::path::Path;
 
 #[path = "common/faceted.rs"]
 mod faceted;
+#[path = "common/peer.rs"]
+mod peer;
 
-use faceted::{Constant, HALF, LOAD as F, R, T_END};
-
-/// The GC6 case's compressive load [N] and simulated time [s].
-const GC6_LOAD: f64 = 2000.0;
-const GC6_T: f64 = 0.1;
-
-/// Run `opensim_peer.py` with `args` and parse the JSON line it prints.
-fn opensim_json(
-    python: &PathBuf,
-    script: &PathBuf,
-    args: &[&str],
-) -> Result<serde_json::Value, String> {
-    let out = Command::new(python)
-        .arg(script)
-        .args(args)
-        .output()
-        .map_err(|e| format!("{}: {e}", python.display()))?;
-    if !out.status.success() {
-        return Err(format!(
-            "opensim_peer.py {} failed ({}): {}",
-            args.join(" "),
-            out.status,
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    let line = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(line.trim())
-        .map_err(|e| format!("opensim_peer.py printed no JSON ({e}): {line}"))
-}
-
-/// A number at `path` (keys separated by '/') of the peer's JSON.
-fn num(v: &serde_json::Value, path: &str) -> Result<f64, String> {
-    path.split('/')
-        .fold(v, |v, k| &v[k])
-        .as_f64()
-        .ok_or(format!("no {path} in the peer's output: {v}"))
-}
+use faceted::{HALF, LOAD as F, R, T_END};
+use peer::{num, opensim_json, Gc6, GAIT_T0, GC6_LOAD, GC6_T};
 
 /// OpenSim on the sphere case: (wall s per simulated s, settled depth [m]).
-fn opensim(python: &PathBuf, script: &PathBuf, h: f64) -> Result<(f64, f64), String> {
+fn opensim(python: &Path, script: &Path, h: f64) -> Result<(f64, f64), String> {
     let v = opensim_json(
         python,
         script,
         &["sphere", &h.to_string(), "--time", &T_END.to_string()],
     )?;
     Ok((num(&v, "wall_per_sim")?, num(&v, "depth_m")?))
-}
-
-/// What the GC6 cases report on each side at their end.
-struct Gc6 {
-    wall_per_sim: f64,
-    force_y: f64,
-    peak_pressure: f64,
-    area: f64,
-    in_contact: f64,
-    flexion_deg: f64,
-    rotation_deg: f64,
-    abduction_deg: f64,
-    position: Vector3<f64>,
-    /// Where the femur origin started [m].
-    start: Vector3<f64>,
-    /// knee_sim: the insert's thickness Ξ under the contact at the start, weighted by
-    /// each node's force [m] (OpenSim's foundation is given this one Ξ).
-    thickness: f64,
-}
-
-/// The built-in gait's window of the gait case: its start [s] (the first load peak, at
-/// 0.165 s, lies inside the `GC6_T` that follows).
-const GAIT_T0: f64 = 0.12;
-
-/// knee_sim on a GC6 case: the bundled `gc6_dm` implant at cell size `h` (its open
-/// articular surfaces, Phong-refined), no ligaments, gravity or friction, for `GC6_T` s.
-/// Without `gait`: flexion held at 0, a constant `GC6_LOAD` downward through the femur
-/// origin, from the implant's rest pose (the seat: where the lowered femur first touches)
-/// at rest. With `gait`: the built-in gait's flexion and loads from `GAIT_T0`, the femur
-/// placed at the seat at the height where the contact carries that instant's load.
-fn knee_sim_gc6(h: f64, gait: bool) -> Gc6 {
-    let mut p = Params::default();
-    p.ligaments.enabled = false;
-    p.friction.model = ModelName::None;
-    p.geometry.implant = ImplantKind::Gc6Dm;
-    p.contact.mesh_size = h;
-    let mut sim = Simulation::from_params(&p).expect("GC6 model");
-    let input: Box<dyn Input> = if gait {
-        Box::new(Gait::builtin(&p.gait).expect("built-in gait"))
-    } else {
-        Box::new(Constant(GC6_LOAD))
-    };
-    let (t_start, t_end) = if gait {
-        (GAIT_T0, GAIT_T0 + GC6_T)
-    } else {
-        (0.0, GC6_T)
-    };
-    if gait {
-        sim.state.t = t_start;
-        sim.rest_on_insert(input.as_ref())
-            .expect("rest on the insert");
-    }
-    let start = sim.state.x();
-    sim.evaluate(input.as_ref()).expect("evaluates");
-    let contacts = sim.contact.as_ref().expect("contact").contacts();
-    let (mut fw, mut w) = (0.0, 0.0);
-    for c in contacts {
-        let f = c.pressure * c.area;
-        fw += f * sim.wear_nodes[c.index as usize].thickness;
-        w += f;
-    }
-    // the seat carries no load before the run: use the pressed contact's nodes then
-    let thickness = if w > 0.0 { fw / w } else { f64::NAN };
-    let t0 = Instant::now();
-    sim.advance_to(input.as_ref(), t_end).expect("integrates");
-    let wall = t0.elapsed().as_secs_f64();
-    sim.evaluate(input.as_ref()).expect("evaluates");
-    let c = &sim.data.condyles;
-    let q = sim.state.q();
-    let thickness = if thickness.is_nan() {
-        let contacts = sim.contact.as_ref().expect("contact").contacts();
-        let f: f64 = contacts.iter().map(|c| c.pressure * c.area).sum();
-        contacts
-            .iter()
-            .map(|c| c.pressure * c.area * sim.wear_nodes[c.index as usize].thickness)
-            .sum::<f64>()
-            / f
-    } else {
-        thickness
-    };
-    Gc6 {
-        wall_per_sim: wall / (t_end - t_start),
-        force_y: c[0].force.y + c[1].force.y,
-        peak_pressure: c[0].max_pressure.max(c[1].max_pressure),
-        area: c[0].area + c[1].area,
-        in_contact: (c[0].node_count + c[1].node_count) as f64,
-        flexion_deg: q[0].to_degrees(),
-        rotation_deg: q[2].to_degrees(),
-        abduction_deg: q[1].to_degrees(),
-        position: sim.state.x(),
-        start,
-        thickness,
-    }
-}
-
-/// OpenSim on a GC6 case (its closed "decimated" parts, springs at the insert's faces,
-/// the foundation `thickness` [m]); with `gait` the gait case from knee_sim's `start`.
-fn opensim_gc6(
-    python: &PathBuf,
-    script: &PathBuf,
-    thickness: f64,
-    gait: Option<(&std::path::Path, Vector3<f64>)>,
-) -> Result<Gc6, String> {
-    let t = GC6_T.to_string();
-    let xi = thickness.to_string();
-    let v = match gait {
-        None => opensim_json(
-            python,
-            script,
-            &["gc6", "decimated", "--time", &t, "--thickness", &xi],
-        )?,
-        Some((csv, s)) => opensim_json(
-            python,
-            script,
-            &[
-                "gc6-gait",
-                &csv.display().to_string(),
-                "--t-start",
-                &GAIT_T0.to_string(),
-                "--time",
-                &t,
-                "--start",
-                &format!("{},{},{}", s.x, s.y, s.z),
-                "--thickness",
-                &xi,
-            ],
-        )?,
-    };
-    Ok(Gc6 {
-        wall_per_sim: num(&v, "wall_per_sim")?,
-        force_y: num(&v, "contact_force_n/Y")?,
-        peak_pressure: num(&v, "peak_pressure_pa")?,
-        area: num(&v, "contact_area_m2")?,
-        in_contact: num(&v, "faces_in_contact")?,
-        flexion_deg: num(&v, "rotation_deg/flexion")?,
-        rotation_deg: num(&v, "rotation_deg/rotation")?,
-        abduction_deg: num(&v, "rotation_deg/abduction")?,
-        position: Vector3::new(
-            num(&v, "translation_m/X")?,
-            num(&v, "translation_m/Y")?,
-            num(&v, "translation_m/Z")?,
-        ),
-        start: Vector3::new(
-            num(&v, "start_m/X")?,
-            num(&v, "start_m/Y")?,
-            num(&v, "start_m/Z")?,
-        ),
-        thickness,
-    })
 }
 
 /// Median, smallest and largest of `v`.
@@ -288,11 +97,8 @@ fn main() {
             _ => {} // cargo bench passes --bench
         }
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let python = std::env::var_os("KNEE_SIM_OPENSIM_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join(".venv-opensim/bin/python"));
-    let script = root.join("benches/opensim_peer.py");
+    let python = peer::python();
+    let script = peer::script();
     if !python.exists() {
         eprintln!(
             "peer_opensim: no OpenSim interpreter at {} — run launch_scripts/setup_opensim_venv.sh (or set KNEE_SIM_OPENSIM_PYTHON)",
@@ -356,10 +162,7 @@ fn main() {
     }
     // the built-in gait's samples, for OpenSim's prescribed flexion and loads
     let gait_csv = faceted::temp_dir("peer_gait").with_extension("csv");
-    Gait::builtin(&Params::default().gait)
-        .expect("built-in gait")
-        .write_csv_file(&gait_csv)
-        .expect("gait CSV");
+    peer::write_builtin_gait(&gait_csv);
     for gait in [false, true] {
         println!();
         if gait {
@@ -380,12 +183,17 @@ fn main() {
         println!("|---|---|---|---|---|---|---|---|---|---|");
         let runs: Vec<Vec<Gc6>> = gc6_cells
             .iter()
-            .map(|&h| (0..reps).map(|_| knee_sim_gc6(h, gait)).collect())
+            .map(|&h| {
+                (0..reps)
+                    .map(|_| peer::knee_sim_gc6(h, gait, GC6_T))
+                    .collect()
+            })
             .collect();
         let first = &runs[0][0];
-        let os = match opensim_gc6(
+        let os = match peer::opensim_gc6(
             &python,
             &script,
+            GC6_T,
             first.thickness,
             gait.then_some((gait_csv.as_path(), first.start)),
         ) {

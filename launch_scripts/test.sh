@@ -37,6 +37,13 @@ if [ -f launch_scripts/setup_ros_venv.sh ]; then
   export KNEE_SIM_MSGS_ENV="$PWD/target/knee_sim_msgs/env.sh"
 fi
 
+# OpenSim 4.6 (Simbody's elastic foundation, PyPI wheel) in .venv-opensim, the peer
+# simulator of tests/peer_opensim.rs.
+if [ -f launch_scripts/setup_opensim_venv.sh ]; then
+  bash launch_scripts/setup_opensim_venv.sh
+  export KNEE_SIM_OPENSIM_PYTHON="$PWD/.venv-opensim/bin/python"
+fi
+
 # Build everything first (needs crates.io), then test offline in the namespace.
 cargo test --workspace --no-run
 exec launch_scripts/netns.sh cargo test --workspace --offline --no-fail-fast "$@"
