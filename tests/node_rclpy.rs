@@ -22,22 +22,12 @@ use knee_ros::netns;
 use support::node::{finish, lines_until, spawn_node, stderr_lines};
 
 fn ros_python() -> Option<PathBuf> {
-    let py = std::env::var_os("KNEE_SIM_ROS_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-ros/bin/python"));
-    if py.exists() {
-        return Some(py);
-    }
-    let msg = format!(
-        "no rclpy interpreter at {} (run launch_scripts/setup_ros_venv.sh or set \
-         KNEE_SIM_ROS_PYTHON)",
-        py.display()
-    );
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("{msg}");
-    }
-    eprintln!("SKIPPED: {msg}");
-    None
+    support::interpreter(
+        "KNEE_SIM_ROS_PYTHON",
+        ".venv-ros",
+        "rclpy",
+        "launch_scripts/setup_ros_venv.sh",
+    )
 }
 
 /// The JSON report a peer script printed on stdout (panics with its output if none).

@@ -16,22 +16,15 @@
 mod faceted;
 #[path = "../benches/common/peer.rs"]
 mod peer;
+mod support;
 
 fn opensim_python() -> Option<std::path::PathBuf> {
-    let py = peer::python();
-    if py.exists() {
-        return Some(py);
-    }
-    let msg = format!(
-        "no OpenSim interpreter at {} (run launch_scripts/setup_opensim_venv.sh or set \
-         KNEE_SIM_OPENSIM_PYTHON)",
-        py.display()
-    );
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("{msg}");
-    }
-    eprintln!("SKIPPED: {msg}");
-    None
+    support::interpreter(
+        "KNEE_SIM_OPENSIM_PYTHON",
+        ".venv-opensim",
+        "OpenSim",
+        "launch_scripts/setup_opensim_venv.sh",
+    )
 }
 
 #[test]

@@ -129,15 +129,28 @@ pub fn gc6_dir() -> Option<PathBuf> {
 /// `<repo>/.venv/bin/python` (made by `launch_scripts/setup_venv.sh`). Missing: a printed
 /// note and `None`, unless `CI=true`, where it panics.
 pub fn python() -> Option<PathBuf> {
-    let py = std::env::var_os("KNEE_SIM_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    interpreter(
+        "KNEE_SIM_PYTHON",
+        ".venv",
+        "Python reader",
+        "launch_scripts/setup_venv.sh",
+    )
+}
+
+/// A peer's Python interpreter: `$<var>`, default `<repo>/<venv>/bin/python` (made by
+/// the `setup` script). Missing: a printed note naming `what` and `None`, unless
+/// `CI=true`, where it panics.
+pub fn interpreter(var: &str, venv: &str, what: &str, setup: &str) -> Option<PathBuf> {
+    let py = std::env::var_os(var).map(PathBuf::from).unwrap_or_else(|| {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(venv)
+            .join("bin/python")
+    });
     if py.exists() {
         return Some(py);
     }
     let msg = format!(
-        "no Python reader interpreter at {} (set KNEE_SIM_PYTHON, or run \
-         launch_scripts/setup_venv.sh)",
+        "no {what} interpreter at {} (set {var}, or run {setup})",
         py.display()
     );
     if std::env::var("CI").is_ok_and(|v| v == "true") {
