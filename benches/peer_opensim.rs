@@ -2,7 +2,7 @@
 //! same contact cases, in one invocation (a bench binary that prints figures; not a timed
 //! test):
 //!
-//!     launch_scripts/setup_opensim_venv.sh       # once: .venv-opensim with the opensim wheel
+//!     launch_scripts/setup_opensim_venv.sh       # .venv-opensim with the opensim wheel (the bench runs it if missing)
 //!     cargo bench --bench peer_opensim            # sphere at 0.25 and 0.2 mm, GC6 at 0.4 and 0.2 mm
 //!     cargo bench --bench peer_opensim -- --reps 5 --cells 0.0004,0.00025,0.0002 --gc6-cells 0.0004,0.0002
 //!     cargo bench --bench peer_opensim -- --no-gc6     # the sphere only (OpenSim's GC6 run takes ~1 min)
@@ -99,6 +99,22 @@ fn main() {
     }
     let python = peer::python();
     let script = peer::script();
+    if !python.exists() && std::env::var_os("KNEE_SIM_OPENSIM_PYTHON").is_none() {
+        // the bench's own set-up: the pinned OpenSim wheel into .venv-opensim
+        eprintln!(
+            "peer_opensim: no .venv-opensim yet; running launch_scripts/setup_opensim_venv.sh"
+        );
+        let setup = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("launch_scripts/setup_opensim_venv.sh");
+        let ok = std::process::Command::new("bash")
+            .arg(&setup)
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!("peer_opensim: {} failed", setup.display());
+            std::process::exit(1);
+        }
+    }
     if !python.exists() {
         eprintln!(
             "peer_opensim: no OpenSim interpreter at {} — run launch_scripts/setup_opensim_venv.sh (or set KNEE_SIM_OPENSIM_PYTHON)",
