@@ -423,7 +423,10 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir, gait=None, t_start=0.0, 
         parts[key] = (verts, faces, path)
     fem = parts["femur"][0][parts["femur"][1]]
     ins = parts["insert"][0][parts["insert"][1]]
-    dx, dz, lift = gc6_seat(fem, ins)
+    if start is None:
+        # the seat in knee_sim's axes: X = -dx, Z = -dz of the files' frame
+        dx, dz, lift = gc6_seat(fem, ins)
+        start = (-dx, lift, -dz)
 
     model = osim.Model()
     model.setGravity(osim.Vec3(0, 0, 0))
@@ -455,8 +458,7 @@ def case_gc6(mesh, t_end, accuracy, max_step, mesh_dir, gait=None, t_start=0.0, 
     state = model.initSystem()
     n = joint.numCoordinates()
     coord = {joint.get_coordinates(i).getName(): joint.upd_coordinates(i) for i in range(n)}
-    # the seat in knee_sim's axes: X = -dx, Z = -dz of the files' frame
-    x0, y0, z0 = start if start is not None else (-dx, lift, -dz)
+    x0, y0, z0 = start
     coord["X"].setValue(state, x0)
     coord["Y"].setValue(state, y0)
     coord["Z"].setValue(state, z0)

@@ -128,32 +128,17 @@ pub fn knee_sim_gc6(h: f64, gait: bool, duration: f64) -> Gc6 {
     }
     let start = sim.state.x();
     sim.evaluate(input.as_ref()).expect("evaluates");
-    let contacts = sim.contact.as_ref().expect("contact").contacts();
-    let (mut fw, mut w) = (0.0, 0.0);
-    for c in contacts {
-        let f = c.pressure * c.area;
-        fw += f * sim.wear_nodes[c.index as usize].thickness;
-        w += f;
-    }
-    // the seat carries no load before the run: use the pressed contact's nodes then
-    let thickness = if w > 0.0 { fw / w } else { f64::NAN };
+    // the seat carries no load before the static run: its contact after the run then
+    let at_start = weighted_thickness(&sim);
     let t0 = Instant::now();
     sim.advance_to(input.as_ref(), t_end).expect("integrates");
     let wall = t0.elapsed().as_secs_f64();
     sim.evaluate(input.as_ref()).expect("evaluates");
     let c = &sim.data.condyles;
     let q = sim.state.q();
-    let thickness = if thickness.is_nan() {
-        let contacts = sim.contact.as_ref().expect("contact").contacts();
-        let f: f64 = contacts.iter().map(|c| c.pressure * c.area).sum();
-        contacts
-            .iter()
-            .map(|c| c.pressure * c.area * sim.wear_nodes[c.index as usize].thickness)
-            .sum::<f64>()
-            / f
-    } else {
-        thickness
-    };
+    let thickness = at_start
+        .or_else(|| weighted_thickness(&sim))
+        .expect("the femur carries the load");
     Gc6 {
         wall_per_sim: wall / (t_end - t_start),
         force_y: c[0].force.y + c[1].force.y,
@@ -167,6 +152,18 @@ pub fn knee_sim_gc6(h: f64, gait: bool, duration: f64) -> Gc6 {
         start,
         thickness,
     }
+}
+
+/// The insert's thickness Ξ under the last evaluation's contact, weighted by each node's
+/// force [m] (None without contact).
+fn weighted_thickness(sim: &Simulation) -> Option<f64> {
+    let contacts = sim.contact.as_ref()?.contacts();
+    let f: f64 = contacts.iter().map(|c| c.pressure * c.area).sum();
+    let fxi: f64 = contacts
+        .iter()
+        .map(|c| c.pressure * c.area * sim.wear_nodes[c.index as usize].thickness)
+        .sum();
+    (f > 0.0).then(|| fxi / f)
 }
 
 /// OpenSim on a GC6 case for `duration` [s] (its closed "decimated" parts, springs at

@@ -1727,7 +1727,6 @@ impl ContactModel {
     }
 }
 
-/// Build the two condyles' height maps of a femoral mesh.
 /// How far each condyle's height map reaches across the femur's mid-plane into the
 /// other condyle's half [m]. A node belongs to its condyle by the insert's mid-plane, and
 /// its femur-frame z moves with the femur's medial–lateral translation and rotation, so a
@@ -1736,6 +1735,7 @@ impl ContactModel {
 /// the rays find nothing and the vertices stay unusable, as before.
 const MAP_ACROSS_SPLIT: f64 = 3e-3;
 
+/// Build the two condyles' height maps of a femoral mesh.
 fn build_maps(femur: &Mesh, medial_positive_z: bool, c: &ContactParams) -> Result<CondyleMaps> {
     let b = femur.bounds().ok_or_else(|| Error::Geometry {
         path: "femur".into(),
