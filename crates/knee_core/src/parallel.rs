@@ -68,6 +68,23 @@ impl CoreBudget {
     }
 }
 
+/// Run `a` on a second, scoped thread while this one runs `b`, and return both
+/// results; a panic in `a` is resumed here. For one-off work that splits in two (the
+/// model's build), not for the evaluations (those use the spinning [`Worker`]).
+pub fn join_scoped<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    RA: Send,
+    B: FnOnce() -> RB,
+{
+    std::thread::scope(|s| {
+        let ha = s.spawn(a);
+        let rb = b();
+        let ra = ha.join().unwrap_or_else(|p| resume_unwind(p));
+        (ra, rb)
+    })
+}
+
 /// How long the idle worker spins before it parks.
 pub const SPIN_BEFORE_PARK: Duration = Duration::from_millis(2);
 
@@ -250,6 +267,16 @@ fn run(sh: &Shared) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn join_scoped_runs_the_first_on_another_thread_and_resumes_its_panic() {
+        let here = std::thread::current().id();
+        let (a, b) = join_scoped(|| std::thread::current().id(), || 7);
+        assert!(a != here && b == 7);
+        let r = std::panic::catch_unwind(|| join_scoped(|| panic!("boom"), || 1));
+        let msg = r.unwrap_err();
+        assert_eq!(msg.downcast_ref::<&str>(), Some(&"boom"));
+    }
 
     #[test]
     fn both_halves_run_and_write_their_own_outputs() {

@@ -675,15 +675,26 @@ impl ContactModel {
         c: &ContactParams,
         knot_spacing: f64,
     ) -> Result<ContactModel> {
-        let grid = implant.bearing_grid(c.mesh_size, knot_spacing)?;
-        let surface = MeshSurface::new(&implant.femur).ok_or_else(|| Error::Geometry {
-            path: implant.reports[0].source.clone(),
-            message: "the femoral surface has no facets".into(),
-        })?;
-        let maps = match c.detection {
-            Detection::Exact => None,
-            Detection::HeightMap => Some(build_maps(&implant.femur, implant.medial_positive_z, c)?),
+        // the femur's distance structure and height maps on a second thread while this
+        // one builds the insert's grid: independent, each the same as on one thread
+        let femur_parts = || -> Result<(MeshSurface, Option<CondyleMaps>)> {
+            let surface = MeshSurface::new(&implant.femur).ok_or_else(|| Error::Geometry {
+                path: implant.reports[0].source.clone(),
+                message: "the femoral surface has no facets".into(),
+            })?;
+            let maps = match c.detection {
+                Detection::Exact => None,
+                Detection::HeightMap => {
+                    Some(build_maps(&implant.femur, implant.medial_positive_z, c)?)
+                }
+            };
+            Ok((surface, maps))
         };
+        let (femur, grid) = crate::parallel::join_scoped(femur_parts, || {
+            implant.bearing_grid(c.mesh_size, knot_spacing)
+        });
+        let grid = grid?;
+        let (surface, maps) = femur?;
         let mut m = Self::assemble(grid, Box::new(surface), maps, c)?;
         let source = &implant.reports[0].source;
         m.rest = m.find_rest_state().ok_or_else(|| {

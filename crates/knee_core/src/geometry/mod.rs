@@ -375,13 +375,21 @@ impl Implant {
                     ))
                 }
             };
-        let (fm, fsrc, fstl) = part_mesh(&g.femur_stl, GC6_FEMUR_STL, Part::Femur)?;
-        let (im, isrc, istl) = part_mesh(&g.insert_stl, GC6_INSERT_STL, Part::Insert)?;
         let refine = |stl: bool| if stl { g.stl_refine } else { 1 };
-        let (femur, mut fr) = process(fm.0, fm.1, Part::Femur, g, &fsrc, refine(fstl))?;
-        let (insert, mut ir) = process(im.0, im.1, Part::Insert, g, &isrc, refine(istl))?;
-        fr.source = fsrc;
-        ir.source = isrc;
+        let part_chain = |file: &str, bundled: &'static [u8], part: Part| {
+            let (m, src, stl) = part_mesh(file, bundled, part)?;
+            let (mesh, mut report) = process(m.0, m.1, part, g, &src, refine(stl))?;
+            report.source = src;
+            Ok::<_, Error>((mesh, report))
+        };
+        // the two parts are independent: the femur on a second thread while this one
+        // does the insert (each part's result is the same as on one thread; the
+        // femur's error is reported first when both fail)
+        let (femur, insert) = crate::parallel::join_scoped(
+            || part_chain(&g.femur_stl, GC6_FEMUR_STL, Part::Femur),
+            || part_chain(&g.insert_stl, GC6_INSERT_STL, Part::Insert),
+        );
+        let ((femur, fr), (insert, ir)) = (femur?, insert?);
         let builtin = (!gc6 && g.femur_stl.is_empty() && g.insert_stl.is_empty())
             .then(|| (g.femur.clone(), g.insert.clone()));
         Ok(Implant {
