@@ -508,3 +508,48 @@ fn the_energy_budget_of_a_gait_cycle_closes_and_friction_dissipates() {
     );
     assert!(e.friction_j < 0.0 && e.contact_damping_j > 0.0, "{e:?}");
 }
+
+#[test]
+fn simulations_on_one_cached_contact_model_share_it_and_step_as_on_their_own() {
+    use knee_core::sim::ContactCache;
+    use std::sync::Arc;
+    let mut p = Params::default();
+    p.contact.mesh_size = 0.002;
+    let mut q = p.clone();
+    q.friction.model = ModelName::A1;
+    let cache = ContactCache::new();
+    // friction is not a contact parameter: one model; two threads at once wait for one build
+    let (a, b) = std::thread::scope(|s| {
+        let ta = s.spawn(|| cache.model(&p).unwrap());
+        let tb = s.spawn(|| cache.model(&q).unwrap());
+        (ta.join().unwrap(), tb.join().unwrap())
+    });
+    assert!(Arc::ptr_eq(&a, &b));
+    let mut coarse = p.clone();
+    coarse.contact.mesh_size = 0.0025;
+    assert!(!Arc::ptr_eq(&a, &cache.model(&coarse).unwrap()));
+    // two simulations on the shared model, stepped in turn, against one on its own
+    let gait = knee_core::gait::Gait::builtin(&p.gait).unwrap();
+    let mut own = Simulation::from_params(&p).unwrap();
+    let mut first = Simulation::from_params_cached(&p, &cache).unwrap();
+    let mut second = Simulation::from_params_cached(&q, &cache).unwrap();
+    for sim in [&mut own, &mut first, &mut second] {
+        sim.rest_on_insert(&gait).unwrap();
+    }
+    // the same output times for all three (an output time ends an adaptive step)
+    for _ in 0..3 {
+        let t = own.state.t + 0.05;
+        own.advance_to(&gait, t).unwrap();
+        first.advance_to(&gait, t).unwrap();
+        second.advance_to(&gait, t).unwrap();
+    }
+    assert_eq!(fingerprint(&first), fingerprint(&own));
+    assert_ne!(fingerprint(&second), fingerprint(&own), "A1 is not B2");
+    // a bounded cache: once CAPACITY other models were built, the first is built anew
+    for k in 1..=ContactCache::CAPACITY {
+        let mut other = p.clone();
+        other.contact.mesh_size = 0.002 + 1e-4 * k as f64;
+        cache.model(&other).unwrap();
+    }
+    assert!(!Arc::ptr_eq(&a, &cache.model(&p).unwrap()));
+}

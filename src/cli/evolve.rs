@@ -112,7 +112,7 @@ impl EvolveArgs {
                 eprintln!("{line}");
             }
         };
-        let ev = run_evolve(&params, &opts, &SimCaseRunner, &self.out, &mut log)?;
+        let ev = run_evolve(&params, &opts, &SimCaseRunner::new(), &self.out, &mut log)?;
         let (last, lin) = (ev.rows.last().unwrap(), ev.linear.last().unwrap());
         println!(
             "after {} cycles: worn {:.2} mm³ (linear {:.2}), largest depth {:.4} mm (linear {:.4}), peak pressure {:.1} MPa (as made {:.1})",

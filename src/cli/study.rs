@@ -403,5 +403,5 @@ impl StudyArgs {
 
 /// The simulation behind each case.
 fn case_runner() -> anyhow::Result<Box<dyn CaseRunner>> {
-    Ok(Box::new(knee_study::sim_case::SimCaseRunner))
+    Ok(Box::new(knee_study::sim_case::SimCaseRunner::new()))
 }

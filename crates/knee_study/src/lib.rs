@@ -10,7 +10,7 @@
 //! use knee_study::{sim_case::SimCaseRunner, CaseRunner, RunOptions, Study};
 //! # fn go() -> knee_io::Result<()> {
 //! let s = Study::load("params/studies/coulomb_mu.yaml")?;
-//! let run = knee_study::run_cases(&s, &SimCaseRunner, &RunOptions::default());
+//! let run = knee_study::run_cases(&s, &SimCaseRunner::new(), &RunOptions::default());
 //! knee_study::write_report(&s, &run, "out/coulomb".as_ref())?;
 //! # Ok(()) }
 //! ```

@@ -15,7 +15,9 @@
 
 use knee_core::gait::Gait;
 use knee_core::parallel::CoreBudget;
-use knee_core::sim::{cycle_period, run_cycles_until, Driver, Sample, SampleRates, Simulation};
+use knee_core::sim::{
+    cycle_period, run_cycles_until, ContactCache, Driver, Sample, SampleRates, Simulation,
+};
 use knee_io::gait_source::GaitSource;
 use knee_io::{Error, Params, Result};
 
@@ -23,9 +25,21 @@ use crate::case::{
     AccelerationSample, CaseOutput, CaseRequest, CaseRunner, ContactProbe, TrajectorySample,
 };
 
-/// Runs study cases on the simulation.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct SimCaseRunner;
+/// Runs study cases on the simulation. The cases it runs share their contact model
+/// when their `contact.*`, `geometry.*` and `body.side` are equal
+/// ([`ContactCache`]: the implant is built once per study, not once per case; the
+/// numbers are the same).
+#[derive(Debug, Default)]
+pub struct SimCaseRunner {
+    contacts: ContactCache,
+}
+
+impl SimCaseRunner {
+    /// A runner with no contact model built yet.
+    pub fn new() -> SimCaseRunner {
+        SimCaseRunner::default()
+    }
+}
 
 /// The case's gait: its file (CSV, OpenSim `.sto`/`.mot` or bag) or the built-in one.
 fn load_gait(params: &Params, req: &CaseRequest) -> Result<Gait> {
@@ -112,7 +126,7 @@ impl CaseRunner for SimCaseRunner {
     ) -> Result<CaseOutput> {
         let gait = load_gait(params, request)?;
         let cycle = cycle_period(Some(&gait), &params.sim.gait);
-        let mut sim = Simulation::from_params(&params.sim)?;
+        let mut sim = Simulation::from_params_cached(&params.sim, &self.contacts)?;
         sim.share_cores(spare.clone());
         let warnings = sim.warnings.clone();
         sim.rest_on_insert(&gait)?;

@@ -36,6 +36,8 @@
 //! `σ, u_t, |F_μ|` of the step's last stage evaluation (at t + h/2 for Fehlberg's pair:
 //! a midpoint rule) times h to its [`NodeAccumulator`].
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -624,8 +626,9 @@ pub fn evaluate(
 /// distance z_c from the tibial axis), `v_m = (v_F + v_T)/2` and
 /// `SRR = |v_F − v_T|/v_m`.
 pub struct EfContact {
-    /// The static contact model.
-    pub model: ContactModel,
+    /// The static contact model (shared by the simulations built from one
+    /// [`ContactCache`]; read only while they run).
+    pub model: Arc<ContactModel>,
     scratch: ContactScratch,
     /// Under LuGre and Dahl: each contact's bristle rate a [1/s] at the last evaluation,
     /// in the order of the contacts.
@@ -640,18 +643,14 @@ pub struct EfContact {
 }
 
 impl EfContact {
-    /// Build the contact model the parameters describe (`contact.*`, `geometry.*`,
-    /// `body.side`).
-    pub fn from_params(p: &SimParams) -> Result<EfContact> {
-        Ok(EfContact::new(ContactModel::new(
-            &p.contact,
-            &p.geometry,
-            p.body.side,
-        )?))
-    }
-
     /// Use a contact model built elsewhere (tests: analytic surfaces, flat grids).
     pub fn new(model: ContactModel) -> EfContact {
+        EfContact::shared(Arc::new(model))
+    }
+
+    /// Use a contact model that other simulations may share: it is never changed after
+    /// it is built, and each simulation keeps its own scratch.
+    pub fn shared(model: Arc<ContactModel>) -> EfContact {
         let scratch = model.scratch();
         EfContact {
             model,
@@ -661,6 +660,86 @@ impl EfContact {
             budget: None,
             next: Vec::new(),
         }
+    }
+}
+
+/// The contact model of the parameters `contact.*`, `geometry.*` and `body.side`.
+fn contact_model(p: &SimParams) -> Result<ContactModel> {
+    ContactModel::new(&p.contact, &p.geometry, p.body.side)
+}
+
+/// Contact models built once and shared by the simulations whose contact parameters
+/// (`contact.*`, `geometry.*`, `body.side`) are equal: the cases of a study that vary
+/// friction, ligaments or the gait share one implant, grid and height maps, which take
+/// 1–1.8 s to build at h = 0.4 mm (about a gait cycle of physics).
+///
+/// A model depends on those parameters alone (and on the files they name, read when it
+/// is built: a file changed on disk later is not read again for the same parameters),
+/// so a simulation on a shared model gives the same numbers, bit for bit, as one on its
+/// own. Threads asking for the same parameters at once wait for one build. A
+/// failed build is not kept (the next request tries again and reports its own error).
+/// At most [`ContactCache::CAPACITY`] models are kept, the oldest dropped first, so a
+/// study that varies the geometry case by case holds no more memory than that.
+#[derive(Default)]
+pub struct ContactCache {
+    entries: std::sync::Mutex<Vec<CacheEntry>>,
+}
+
+/// One key of a [`ContactCache`] and its slot (empty until built).
+struct CacheEntry {
+    key: (
+        crate::contact::ContactParams,
+        crate::geometry::GeometryParams,
+        crate::anatomy::KneeSide,
+    ),
+    slot: Arc<std::sync::Mutex<Option<Arc<ContactModel>>>>,
+}
+
+impl std::fmt::Debug for ContactCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.entries.lock().map_or(0, |e| e.len());
+        f.debug_struct("ContactCache").field("entries", &n).finish()
+    }
+}
+
+impl ContactCache {
+    /// Models kept at most.
+    pub const CAPACITY: usize = 4;
+
+    /// An empty cache.
+    pub fn new() -> ContactCache {
+        ContactCache::default()
+    }
+
+    /// The contact model of `p`: the kept one if one was built for equal parameters,
+    /// else a new one (kept if it builds).
+    pub fn model(&self, p: &SimParams) -> Result<Arc<ContactModel>> {
+        let key = (p.contact.clone(), p.geometry.clone(), p.body.side);
+        let slot = {
+            let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+            match entries.iter().find(|e| e.key == key) {
+                Some(e) => e.slot.clone(),
+                None => {
+                    if entries.len() >= Self::CAPACITY {
+                        entries.remove(0);
+                    }
+                    let slot = Arc::new(std::sync::Mutex::new(None));
+                    entries.push(CacheEntry {
+                        key,
+                        slot: slot.clone(),
+                    });
+                    slot
+                }
+            }
+        };
+        // held while building: a second request for these parameters waits for it
+        let mut model = slot.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(m) = model.as_ref() {
+            return Ok(m.clone());
+        }
+        let m = Arc::new(contact_model(p)?);
+        *model = Some(m.clone());
+        Ok(m)
     }
 }
 
@@ -996,7 +1075,23 @@ impl Simulation {
     /// contact model's rest pose (extension, first touch at the bottom of the dishes).
     pub fn from_params(params: &SimParams) -> Result<Simulation> {
         let model = Model::new(params)?;
-        let contact = EfContact::from_params(params)?;
+        Simulation::with_contact_model(params, model, Arc::new(contact_model(params)?))
+    }
+
+    /// [`Simulation::from_params`] with the contact model taken from `cache` (built
+    /// there if it holds none for these parameters): the same simulation, without
+    /// building the implant again.
+    pub fn from_params_cached(params: &SimParams, cache: &ContactCache) -> Result<Simulation> {
+        let model = Model::new(params)?;
+        Simulation::with_contact_model(params, model, cache.model(params)?)
+    }
+
+    fn with_contact_model(
+        params: &SimParams,
+        model: Model,
+        contact: Arc<ContactModel>,
+    ) -> Result<Simulation> {
+        let contact = EfContact::shared(contact);
         let rest = contact.model.rest_state();
         let mut warnings = contact.model.warnings().to_vec();
         warnings.extend(ligament_placement_warning(params, rest.position.y));
