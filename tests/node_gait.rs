@@ -843,9 +843,19 @@ fn the_iso14243_1_bag_replays_through_the_node_against_its_springs() {
 /// bound, h²·max|ẍ|/8 ≈ max|Δ²x|/8 from the samples' second differences, doubled, plus
 /// the integrator's 1 µm (1e-5 rad): the node's C² curve between samples is closer to
 /// the motion than the line is. Poses before the fourth sample are left out (the
-/// curve's start-up, from fewer samples). Returns the neutral offsets and the poses
-/// checked.
-fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize) {
+/// curve's start-up, from fewer samples).
+///
+/// A headerless sample (`Float64`) replayed under `/clock` takes the tick that stood
+/// when it was written; on a busy machine the clock publisher's and the sample's
+/// messages can reach the node in the other order, and a sample then takes the
+/// neighbouring tick and collides with its neighbour's stamp (the node keeps one of
+/// the two; the recording holds both). Such slips are found in the recording (two
+/// consecutive stamps of an input not one sample period apart), at most
+/// [`MAX_STAMP_SLIPS`] of the samples may have one, and the poses within four periods
+/// after and two before each (the node's causal curve reaches four samples back) are
+/// left out of the check. Returns the neutral offsets, the poses checked and the
+/// slipped stamps [s].
+fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize, Vec<f64>) {
     let msgs = messages(out);
     let samples = |topic: &str| -> Vec<(f64, f64)> {
         msgs.iter()
@@ -875,8 +885,39 @@ fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize) {
     // the ISO 14243-3 motion: 5.2 mm of AP travel and 7.6° of rotation
     assert!(amplitude(&ap) > 4e-3, "AP travel {} m", amplitude(&ap));
     assert!(amplitude(&ie) > 0.1, "IE range {} rad", amplitude(&ie));
+    // stamps that slipped a tick, in any headerless input
+    let period = {
+        let mut d: Vec<f64> = ap.windows(2).map(|w| w[1].0 - w[0].0).collect();
+        d.sort_by(f64::total_cmp);
+        d[d.len() / 2]
+    };
+    let flexion = samples("/knee/flexion_angle");
+    let mut slips: Vec<f64> = [&ap, &ie, &flexion]
+        .iter()
+        .flat_map(|s| {
+            s.windows(2)
+                .filter(|w| ((w[1].0 - w[0].0) - period).abs() > 0.25 * period)
+                .map(|w| w[0].0)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    slips.sort_by(f64::total_cmp);
+    slips.dedup();
+    assert!(
+        (slips.len() as f64) <= MAX_STAMP_SLIPS * ap.len() as f64,
+        "{} stamp slips in {} samples: {slips:?}",
+        slips.len(),
+        ap.len()
+    );
+    let near_slip = |t: f64| {
+        slips
+            .iter()
+            .any(|&s| t > s - 2.0 * period && t < s + 5.0 * period)
+    };
+    // the samples' own error bound, away from the slips (a slipped sample is a kink)
     let bound = |s: &[(f64, f64)]| {
         s.windows(3)
+            .filter(|w| w.iter().all(|p| !near_slip(p.0)))
             .map(|w| (w[2].1 - 2.0 * w[1].1 + w[0].1).abs())
             .fold(0.0, f64::max)
             / 8.0
@@ -896,7 +937,7 @@ fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize) {
         let t = p.header.stamp.as_nanos() as f64 * 1e-9;
         // from the fourth sample on: the node's knot derivatives are those of the cubic
         // through four samples (before, of fewer: rougher)
-        if t < ap[3].0 {
+        if t < ap[3].0 || near_slip(t) {
             continue;
         }
         let (Some(a), Some(i)) = (lerp(&ap, t), lerp(&ie, t)) else {
@@ -932,8 +973,9 @@ fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize) {
         )
     });
     println!(
-        "{} poses: X − AP = {:.4} mm ± {:.2e} m (tolerance {:.2e}), ψ − IE = {:.4}° ± {:.2e} rad (tolerance {:.2e})",
+        "{} poses ({} stamp slips left out): X − AP = {:.4} mm ± {:.2e} m (tolerance {:.2e}), ψ − IE = {:.4}° ± {:.2e} rad (tolerance {:.2e})",
         offsets.len(),
+        slips.len(),
         neutral[0] * 1e3,
         worst.0,
         tol_ap,
@@ -947,8 +989,13 @@ fn femur_follows_recorded_prescription(out: &Path) -> ([f64; 2], usize) {
         "IE off its prescription by {} rad",
         worst.1
     );
-    (neutral, offsets.len())
+    (neutral, offsets.len(), slips)
 }
+
+/// Largest share of a replayed input's samples whose stamp may slip a tick (see
+/// [`femur_follows_recorded_prescription`]): one in fifty. Seen: none on an idle
+/// machine, 1–4 of 251 with the cores oversubscribed.
+const MAX_STAMP_SLIPS: f64 = 0.02;
 
 /// Issue 20: the ISO 14243-3 bag replayed with `knee_sim replay --clock` into the real
 /// node (its prescribed AP and IE topics taken like the flexion), and the same bag fed
@@ -999,11 +1046,12 @@ fn the_iso14243_3_bag_drives_the_node_and_the_femur_follows_its_prescribed_motio
         "{log}"
     );
     assert!(!log.contains("diverged"), "{log}");
-    let (n_replayed, poses) = femur_follows_recorded_prescription(&replayed);
+    let (n_replayed, poses, slips) = femur_follows_recorded_prescription(&replayed);
     assert!(poses > 150, "{poses} poses");
     // each headerless sample took the /clock time it was written at: its stamp is the
-    // bag's time of that very value, to the replay clock's nanosecond rounding (stamped
-    // on reception, some took the tick before: 10 ms early)
+    // bag's time of that very value, to the replay clock's nanosecond rounding, but for
+    // the few that slipped a tick (found above, at most MAX_STAMP_SLIPS of them), which
+    // are a tick (10 ms) off it
     let mut bag: std::collections::HashMap<u64, Vec<u64>> = Default::default();
     for m in messages(&Path::new(env!("CARGO_MANIFEST_DIR")).join("bags/iso14243_3.mcap"))
         .iter()
@@ -1022,16 +1070,18 @@ fn the_iso14243_3_bag_drives_the_node_and_the_femur_follows_its_prescribed_motio
             )
         })
         .collect();
-    let off: Vec<&(u64, u64)> = got
-        .iter()
-        .filter(|(t, v)| {
-            !bag.get(v)
-                .is_some_and(|ts| ts.iter().any(|b| b.abs_diff(*t) <= 1_000))
-        })
-        .collect();
+    let within = |t: u64, v: u64, ns: u64| {
+        bag.get(&v)
+            .is_some_and(|ts| ts.iter().any(|b| b.abs_diff(t) <= ns))
+    };
+    let off: Vec<&(u64, u64)> = got.iter().filter(|(t, v)| !within(*t, *v, 1_000)).collect();
+    let at_slip = |t: u64| slips.iter().any(|&s| (t as f64 * 1e-9 - s).abs() < 0.025);
     assert!(
-        got.len() > 200 && off.is_empty(),
-        "{} of {} prescribed AP samples off the bag's time (stamp, value bits): {off:?}",
+        got.len() > 200
+            && off
+                .iter()
+                .all(|(t, v)| at_slip(*t) && within(*t, *v, 10_001_000)),
+        "{} of {} prescribed AP samples off the bag's time (stamp, value bits): {off:?} (slips at {slips:?})",
         off.len(),
         got.len()
     );
@@ -1051,7 +1101,9 @@ fn the_iso14243_3_bag_drives_the_node_and_the_femur_follows_its_prescribed_motio
     let lines = stderr_lines(&mut node);
     let (ok, log) = finish(node, lines, Duration::from_secs(120));
     assert!(ok, "knee_sim node --gait failed:\n{log}");
-    let (n_fed, _) = femur_follows_recorded_prescription(&fed);
+    let (n_fed, _, fed_slips) = femur_follows_recorded_prescription(&fed);
+    // the feeder stamps each sample itself: nothing can slip
+    assert!(fed_slips.is_empty(), "{fed_slips:?}");
     // one neutral position: the static equilibrium under the first inputs (with the
     // feeder's default 12 Hz flexion smoothing the first flexion is 0.3° and the
     // neutral 0.02 mm away)

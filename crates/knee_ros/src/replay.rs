@@ -360,10 +360,15 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
         let bag_time_at =
             |wall: Instant| first + ((wall - start).as_secs_f64() * opts.rate * 1e9) as i64;
         let mut next_clock = start;
+        // `cap`: the bag time of the message to be published next (plus 1 µs for the
+        // rounding of the tick times): a tick later than it waits until the message is
+        // out, so that a reader never sees a /clock ahead of a message written for an
+        // earlier time (which a busy replay, woken late, would otherwise publish first,
+        // and a headerless sample would take that later tick)
         let publish_clock =
-            |now: Instant, next_clock: &mut Instant, summary: &mut ReplaySummary| {
+            |now: Instant, next_clock: &mut Instant, summary: &mut ReplaySummary, cap: i64| {
                 if let (Some(p), Some(period)) = (&clock_pub, clock_period) {
-                    while *next_clock <= now {
+                    while *next_clock <= now && bag_time_at(*next_clock).min(last) <= cap {
                         let bt = bag_time_at(*next_clock).min(last);
                         if p.publish(Clock {
                             clock: Time::from_nanos(bt),
@@ -376,8 +381,9 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
                     }
                 }
             };
-        publish_clock(start, &mut next_clock, &mut summary);
+        publish_clock(start, &mut next_clock, &mut summary, first);
         for m in msgs.iter().filter(|m| m.log_time as i64 >= first) {
+            let cap = m.log_time as i64 + 1_000;
             let due = start
                 + Duration::from_secs_f64(
                     ((m.log_time as i64 - first) as f64 * 1e-9 / opts.rate).max(0.0),
@@ -393,9 +399,9 @@ pub fn replay(path: &Path, opts: &ReplayOptions) -> Result<ReplaySummary, NodeEr
                 }
                 let wake = clock_period.map(|_| next_clock.min(due)).unwrap_or(due);
                 sleep_until(wake.max(now), &opts.stop);
-                publish_clock(Instant::now(), &mut next_clock, &mut summary);
+                publish_clock(Instant::now(), &mut next_clock, &mut summary, cap);
             }
-            publish_clock(Instant::now(), &mut next_clock, &mut summary);
+            publish_clock(Instant::now(), &mut next_clock, &mut summary, cap);
             let w = writers.get_mut(m.topic()).expect("writer per topic");
             let ok = forward(w, &m.data);
             if ok {
