@@ -41,7 +41,6 @@ struct Row {
     full: u64,
     rebuilds: u64,
     exact: f64,
-    stencil: f64,
     depth_err: f64,
 }
 
@@ -104,7 +103,6 @@ fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_ev
                 full_passes: a.full_passes - before.full_passes,
                 band_rebuilds: a.band_rebuilds - before.band_rebuilds,
                 exact_queries: a.exact_queries - before.exact_queries,
-                stencil_queries: a.stencil_queries - before.stencil_queries,
                 nodes_tested: a.nodes_tested - before.nodes_tested,
                 nodes_rebuilt: a.nodes_rebuilt - before.nodes_rebuilt,
             };
@@ -142,7 +140,6 @@ fn run(label: &str, m: &ContactModel, seq: &[FemurState], friction: bool, err_ev
         full: stats.full_passes,
         rebuilds: stats.band_rebuilds,
         exact: stats.exact_queries as f64 / n,
-        stencil: stats.stencil_queries as f64 / n,
         depth_err,
     }
 }
@@ -320,12 +317,12 @@ fn main() {
     let _ = std::fs::remove_dir_all(&dir);
     println!();
     println!(
-        "| case | median µs | mean µs (band + rebuilds + full passes) | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval (whole mesh + stencil) | max |ΔD| µm |"
+        "| case | median µs | mean µs (band + rebuilds + full passes) | p90 µs | nodes tested | in contact | full passes | band rebuilds | exact queries/eval | max |ΔD| µm |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {:.2} | {:.2} ({:.1} + {:.1} + {:.1}) | {:.2} | {:.0} | {:.0} | {} | {} | {:.1} + {:.1} | {} |",
+            "| {} | {:.2} | {:.2} ({:.1} + {:.1} + {:.1}) | {:.2} | {:.0} | {:.0} | {} | {} | {:.1} | {} |",
             r.label,
             r.median,
             r.mean,
@@ -338,7 +335,6 @@ fn main() {
             r.full,
             r.rebuilds,
             r.exact,
-            r.stencil,
             if r.depth_err > 0.0 {
                 format!("{:.3}", r.depth_err * 1e6)
             } else {

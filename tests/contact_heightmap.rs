@@ -103,50 +103,6 @@ fn height_map_depth_matches_the_exact_distance_on_the_gc6_implant() {
     assert!(worst < 2e-6, "max |ΔD| = {worst}");
 }
 
-/// Over `poses`, every node within 0.1 mm that the maps leave to the exact distance:
-/// how many the facets of its map stencil settle, and the largest difference of those
-/// from the search of the whole mesh (parry's BVH query).
-fn stencil_error(m: &ContactModel, poses: &[FemurState]) -> (usize, usize, f64) {
-    let (mut left, mut settled, mut worst) = (0, 0, 0.0f64);
-    for st in poses {
-        for i in 0..m.grid().nodes.len() {
-            let Some((de, ne)) = m.exact_depth(i, st, 1e-4) else {
-                continue;
-            };
-            if m.map_depth(i, st).is_some() {
-                continue;
-            }
-            left += 1;
-            if let Some(hit) = m.stencil_depth(i, st, 1e-4) {
-                let (ds, ns) = hit.expect("the full search found a facet within 0.1 mm");
-                settled += 1;
-                worst = worst.max((ds - de).abs());
-                assert!((ns - ne).norm() < 1e-3, "node {i}: normal {ns:?} vs {ne:?}");
-            }
-        }
-    }
-    (left, settled, worst)
-}
-
-#[test]
-fn stencil_facets_give_the_exact_distance_where_the_maps_cannot() {
-    for (name, m) in [("built-in", builtin(0.0004)), ("GC6", gc6(0.0004).unwrap())] {
-        let mut poses = sweep(&m);
-        poses.extend(sequence::gait_like(&m, 24, 1.1));
-        let (left, settled, worst) = stencil_error(&m, &poses);
-        println!(
-            "{name}: {left} nodes left to the exact distance, {settled} settled by their stencil, max |ΔD| = {:.2e} µm",
-            worst * 1e6
-        );
-        assert!(worst < 1e-8, "{name}: max |ΔD| = {worst}");
-        if name == "GC6" {
-            // the faceted mesh's creases: most of them are answered without a search
-            assert!(left > 1000, "{left}");
-            assert!(settled * 2 > left, "{settled} of {left}");
-        }
-    }
-}
-
 #[test]
 fn simd_kernel_matches_the_scalar_kernel() {
     let m = builtin(0.0004);

@@ -26,11 +26,7 @@
 //! surface parts), whose hit lies next to an open boundary of the mesh, or where the
 //! linear interpolation would err by more than `tolerance` (second differences of `r`
 //! over 8: creases of a faceted mesh) are invalid; a query that touches an invalid vertex, or falls outside the
-//! mapped (t, z) range, returns `None` and the caller uses the exact mesh distance. For
-//! that the map also keeps the facet each usable ray met: the facets of the 4 × 4 rays
-//! around a cell ([`HeightMap::stencil`]) hold the surface near it, and the exact distance
-//! to those few facets spares a search of the whole mesh where its checks show the closest
-//! facet among them.
+//! mapped (t, z) range, returns `None` and the caller uses the exact mesh distance.
 
 use nalgebra::{Point3, Vector3};
 
@@ -85,13 +81,7 @@ pub struct HeightMap {
     /// depth's error `½·κ·(D·tan β)²`.
     kappa: f64,
     valid: usize,
-    /// Per vertex, the mesh triangle its ray meets, `NO_FACET` where none usable (see
-    /// [`Self::stencil`]).
-    facet: Vec<u32>,
 }
-
-/// No usable facet at a map vertex.
-const NO_FACET: u32 = u32::MAX;
 
 /// A map query's result: signed distance and outward normal (femur frame).
 pub type MapHit = (f64, Vector3<f64>);
@@ -176,13 +166,12 @@ impl HeightMap {
             }
         }
         let mut r = vec![f32::NAN; nt * nz];
-        let mut best = vec![(f64::MIN, Vector3::zeros(), NO_FACET); nt];
+        let mut best = vec![(f64::MIN, Vector3::zeros()); nt];
         let mut facet_n = vec![Vector3::<f64>::zeros(); nt * nz];
-        let mut facet = vec![NO_FACET; nt * nz];
         for (j, bucket) in buckets.iter().enumerate() {
             let z = zl + j as f64 * dz;
             best.iter_mut()
-                .for_each(|b| *b = (f64::MIN, Vector3::zeros(), NO_FACET));
+                .for_each(|b| *b = (f64::MIN, Vector3::zeros()));
             for &ti in bucket {
                 let t = mesh.triangles[ti as usize];
                 let p = t.map(|v| mesh.vertices[v as usize]);
@@ -239,21 +228,16 @@ impl HeightMap {
                     if s > best[i].0 {
                         let bad = exclude.is_some_and(|e| e[ti as usize]);
                         // an excluded facet poisons the ray: NaN normal fails the test below
-                        best[i] = (s, if bad { Vector3::repeat(f64::NAN) } else { n }, ti);
+                        best[i] = (s, if bad { Vector3::repeat(f64::NAN) } else { n });
                     }
                 }
             }
             for i in 0..nt {
-                let (s, n, ti) = best[i];
+                let (s, n) = best[i];
                 let d = dirs[i];
                 if s > 0.0 && n.x * d[0] + n.y * d[1] > 0.26 {
                     r[i * nz + j] = s as f32;
                     facet_n[i * nz + j] = n;
-                    // the facet met, for the stencils' exact distances. Not next to the
-                    // boundary: there the surface bends away from the rays and a closer
-                    // facet can lie outside a stencil (measured on GC6 with them: 10 of
-                    // 481k stencil distances differed from the full search, ≤ 0.02 µm)
-                    facet[i * nz + j] = ti;
                 }
             }
         }
@@ -347,7 +331,6 @@ impl HeightMap {
             data,
             kappa,
             valid,
-            facet,
         })
     }
 
@@ -375,13 +358,14 @@ impl HeightMap {
 
     /// Memory held by the map [bytes].
     pub fn memory(&self) -> usize {
-        self.data.len() * 4 + self.facet.len() * 4
+        self.data.len() * 4
     }
 
-    /// Where `p` (femur frame) falls in the map: fractional vertex coordinates (fi, fj)
-    /// within the mapped range, ρ and p's offset (dx, dy) from the axis.
+    /// The map at `p` (femur frame): the first-order distance `(ρ − r)·g`, the surface
+    /// point on p's ray and the outward normal there. `None` where the map cannot
+    /// represent the surface (see the module docs).
     #[inline]
-    fn cell(&self, p: &Point3<f64>) -> Option<(f64, f64, f64, f64, f64)> {
+    fn locate(&self, p: &Point3<f64>) -> Option<Located> {
         let (dx, dy) = (p.x - self.ax, p.y - self.ay);
         let u = dx * self.dc[0] + dy * self.dc[1];
         let w = dx * self.pc[0] + dy * self.pc[1];
@@ -396,15 +380,6 @@ impl HeightMap {
         if !(fi >= 0.0 && fj >= 0.0 && fi < (self.nt - 1) as f64 && fj < (self.nz - 1) as f64) {
             return None;
         }
-        Some((fi, fj, rho, dx, dy))
-    }
-
-    /// The map at `p` (femur frame): the first-order distance `(ρ − r)·g`, the surface
-    /// point on p's ray and the outward normal there. `None` where the map cannot
-    /// represent the surface (see the module docs).
-    #[inline]
-    fn locate(&self, p: &Point3<f64>) -> Option<Located> {
-        let (fi, fj, rho, dx, dy) = self.cell(p)?;
         let (i, j) = (fi as usize, fj as usize);
         let (a, b) = (fi - i as f64, fj - j as f64);
         let k = i * self.nz + j;
@@ -464,66 +439,5 @@ impl HeightMap {
         let f = p - n1 * d1;
         let (_, s, n, ok2, _) = self.locate(&f)?;
         ok2.then(|| ((p - s).dot(&n), n))
-    }
-
-    /// The facets (mesh triangle indices) met by the 4 × 4 map rays around the cell of
-    /// `p` (femur frame), `None` unless every one of them meets a usable facet. Where
-    /// the interpolated map cannot follow the mesh (creases of a faceted surface), the
-    /// exact distance to these few facets replaces a search of the whole mesh; the
-    /// caller checks with [`Stencil::covers`] that the closest point found lies well
-    /// inside the stencil, where the facets met by its rays are all the surface there.
-    #[inline]
-    pub fn stencil(&self, p: &Point3<f64>) -> Option<Stencil> {
-        let (fi, fj, ..) = self.cell(p)?;
-        let (i, j) = (fi as usize, fj as usize);
-        if i < 1 || j < 1 || i + 2 >= self.nt || j + 2 >= self.nz {
-            return None;
-        }
-        let mut s = Stencil {
-            tris: [0; 16],
-            n: 0,
-            i,
-            j,
-        };
-        for di in 0..4 {
-            let row = (i + di - 1) * self.nz + j - 1;
-            for &f in &self.facet[row..row + 4] {
-                if f == NO_FACET {
-                    return None;
-                }
-                if !s.tris[..s.n].contains(&f) {
-                    s.tris[s.n] = f;
-                    s.n += 1;
-                }
-            }
-        }
-        Some(s)
-    }
-
-    /// Whether femur-frame point `q` (a closest point found among a stencil's facets)
-    /// lies within the middle of `s`: half a cell or more inside its outer rays.
-    #[inline]
-    pub fn covers(&self, s: &Stencil, q: &Point3<f64>) -> bool {
-        let Some((fi, fj, ..)) = self.cell(q) else {
-            return false;
-        };
-        let (i, j) = (s.i as f64, s.j as f64);
-        fi >= i - 0.5 && fi <= i + 1.5 && fj >= j - 0.5 && fj <= j + 1.5
-    }
-}
-
-/// The facets around a map cell (see [`HeightMap::stencil`]).
-#[derive(Debug, Clone, Copy)]
-pub struct Stencil {
-    tris: [u32; 16],
-    n: usize,
-    i: usize,
-    j: usize,
-}
-
-impl Stencil {
-    /// The distinct facets (mesh triangle indices).
-    pub fn triangles(&self) -> &[u32] {
-        &self.tris[..self.n]
     }
 }

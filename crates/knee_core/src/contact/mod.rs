@@ -75,16 +75,7 @@
 //! distance lower bounds rules them out; penetrations deeper than
 //! `contact.max_penetration` (1 mm) are not resolved there (nor anywhere in `exact`
 //! mode): the exact query searches the surface only that far (or the band width, if
-//! wider) from the node. Where the node's map cell has a full 4 × 4 stencil of rays that
-//! met usable facets, the exact distance is first taken over those few facets alone
-//! (`HeightMap::stencil`, `FemurSurface::signed_distance_among`): accepted when the
-//! closest point found lies in the stencil's middle and every facet around its closest
-//! edge or vertex is in the stencil (same triangle projection, same pseudo-normal sign:
-//! in every case measured, the full search's result bit for bit); else the whole mesh is
-//! searched. These checks are a sufficient test only where the rays see all the surface
-//! near the node, which is why facets next to an open boundary stay out. On the
-//! GC6 meshes this settles half of the exact distances of a gait cycle
-//! (`DetectionStats::stencil_queries`).
+//! wider) from the node.
 //!
 //! **Block culling** (`contact.block_cull`, the paper's 4×3 blocks): full passes skip
 //! blocks of nodes whose bounding box does not meet the femur's (enlarged) bounding box.
@@ -442,13 +433,8 @@ pub struct DetectionStats {
     /// Lists rebuilt from a wider list.
     pub band_rebuilds: u64,
     /// Exact (parry) distance queries: nodes the maps could not answer, or every node
-    /// of exact mode, that the coarse lower bound did not cull, searched over the whole
-    /// mesh.
+    /// of exact mode, that the coarse lower bound did not cull.
     pub exact_queries: u64,
-    /// Exact distances of nodes the maps could not answer settled by the few facets the
-    /// map's rays meet around the node (a faceted mesh's creases; the same result as a
-    /// search of the whole mesh, see `HeightMap::stencil`).
-    pub stencil_queries: u64,
     /// Nodes evaluated in total.
     pub nodes_tested: u64,
     /// Of those, nodes evaluated by list rebuilds and full passes.
@@ -482,10 +468,8 @@ struct ScanOut {
     depth: simd::Depths,
     /// The part's nodes with D ≤ 0, in list order.
     hits: Vec<Hit>,
-    /// Exact distance queries made over the whole mesh.
+    /// Exact distance queries made.
     queries: u64,
-    /// Exact distance queries settled by the facets of a map stencil.
-    stencil: u64,
 }
 
 /// Mutable per-simulation state of the contact: coherence lists and buffers, reused
@@ -885,29 +869,6 @@ impl ContactModel {
         let n = &self.grid.nodes[i];
         let map = maps.maps[n.condyle.index()].as_ref()?;
         map.query(&state.to_femur(&n.position))
-    }
-
-    /// Penetration of node `i` from the facets of its map stencil alone (see
-    /// `HeightMap::stencil`), searched within `max_dist`: `Some(None)` if no facet is
-    /// that near, `None` where the stencil cannot settle it (no stencil, or the closest
-    /// point found lies outside its middle) and the whole mesh is searched.
-    #[allow(clippy::option_option)]
-    pub fn stencil_depth(
-        &self,
-        i: usize,
-        state: &FemurState,
-        max_dist: f64,
-    ) -> Option<Option<(f64, Vector3<f64>)>> {
-        let maps = self.maps.as_ref()?;
-        let n = &self.grid.nodes[i];
-        let map = maps.maps[n.condyle.index()].as_ref()?;
-        let p = state.to_femur(&n.position);
-        let s = map.stencil(&p)?;
-        let (hit, foot) = self
-            .surface
-            .signed_distance_among(&p, s.triangles(), max_dist)
-            .ok()?;
-        map.covers(&s, &foot).then_some(hit)
     }
 
     /// Penetration of node `i` as the detection computes it (map, else exact), or None if
@@ -1402,8 +1363,6 @@ impl ContactModel {
             _ => self.scan(state, nodes, soa, 0..n, cache, threshold, into, into_d, out),
         }
         stats.exact_queries += std::mem::take(&mut out.queries) + std::mem::take(&mut aux.queries);
-        stats.stencil_queries +=
-            std::mem::take(&mut out.stencil) + std::mem::take(&mut aux.stencil);
     }
 
     /// Evaluate D for the entries `part` of `nodes` (D ≤ `threshold` matters): push each
@@ -1457,7 +1416,6 @@ impl ContactModel {
                     depth,
                     hits,
                     queries,
-                    stencil,
                 } = out;
                 self.kernel
                     .depths(maps, &self.grid, nodes, soa, part.clone(), state, depth);
@@ -1481,9 +1439,7 @@ impl ContactModel {
                                 continue;
                             }
                         }
-                        let node = &self.grid.nodes[i as usize];
-                        let map = maps.maps[node.condyle.index()].as_ref();
-                        let p = state.to_femur(&node.position);
+                        let p = state.to_femur(&self.grid.nodes[i as usize].position);
                         let cap = want.max(self.max_penetration);
                         let lb = self.surface.distance_lower_bound(&p, cap);
                         // what is learnt now about the distance, d ≥ known, goes back into
@@ -1506,8 +1462,7 @@ impl ContactModel {
                                 record(i, ob, hits, None);
                                 ob
                             } else {
-                                let counts = (&mut *queries, &mut *stencil);
-                                match self.exact_distance(map, &p, threshold, counts) {
+                                match self.exact_distance(&p, threshold, queries) {
                                     Ok((d, n)) => {
                                         if d <= threshold {
                                             record(i, d, hits, Some(n));
@@ -1553,9 +1508,8 @@ impl ContactModel {
                     match map.and_then(|m| m.query(&p)) {
                         Some((d, n)) => record(i, d, hits, Some(n)),
                         None => {
-                            let counts = (&mut *queries, &mut *stencil);
                             if let Some((d, n)) =
-                                self.exact_for(i, map, state, threshold.max(0.0), counts)
+                                self.exact_for(i, state, threshold.max(0.0), queries)
                             {
                                 record(i, d, hits, Some(n));
                             }
@@ -1565,8 +1519,7 @@ impl ContactModel {
             }
             None => {
                 for &i in &nodes[part] {
-                    let counts = (&mut out.queries, &mut out.stencil);
-                    if let Some((d, n)) = self.exact_for(i, None, state, threshold, counts) {
+                    if let Some((d, n)) = self.exact_for(i, state, threshold, &mut out.queries) {
                         record(i, d, &mut out.hits, Some(n));
                     }
                 }
@@ -1578,45 +1531,45 @@ impl ContactModel {
     fn exact_for(
         &self,
         i: u32,
-        map: Option<&HeightMap>,
         state: &FemurState,
         threshold: f64,
-        counts: (&mut u64, &mut u64),
+        queries: &mut u64,
     ) -> Option<(f64, Vector3<f64>)> {
         let p = state.to_femur(&self.grid.nodes[i as usize].position);
         if !self.may_be_within(&p, threshold) {
             return None;
         }
-        let (d, n) = self.exact_distance(map, &p, threshold, counts).ok()?;
-        (d <= threshold).then_some((d, n))
+        self.exact_query(&p, threshold, queries)
     }
 
-    /// The exact signed distance and normal at femur-frame `p` if the surface is within
-    /// the search radius, else `Err(radius)` (the distance exceeds it). Only a surface
-    /// point within the threshold (p outside) or within the deepest penetration resolved
-    /// here (p inside) matters, as `may_be_within` culls: a search radius of the
-    /// insert's thickness made each query visit every facet within ~1 cm (10 % of the
-    /// step's instructions went to nodes ~9 mm away). Where `map` has a stencil of
-    /// facets around p whose middle holds the closest point found among them, those
-    /// facets settle it (`counts.1`); else the whole mesh is searched (`counts.0`).
+    /// Exact signed distance at femur-frame `p` if within `threshold` (else None).
+    /// The exact signed distance and normal at `p` if the surface is within the search
+    /// radius of [`Self::exact_query`], else `Err(radius)` (the distance exceeds it).
     fn exact_distance(
         &self,
-        map: Option<&HeightMap>,
         p: &Point3<f64>,
         threshold: f64,
-        counts: (&mut u64, &mut u64),
+        queries: &mut u64,
     ) -> std::result::Result<(f64, Vector3<f64>), f64> {
+        *queries += 1;
         let reach = (threshold.max(0.0) + BAND_SLACK).max(self.max_penetration);
-        if let Some((m, s)) = map.and_then(|m| m.stencil(p).map(|s| (m, s))) {
-            if let Ok((hit, foot)) = self.surface.signed_distance_among(p, s.triangles(), reach) {
-                if m.covers(&s, &foot) {
-                    *counts.1 += 1;
-                    return hit.ok_or(reach);
-                }
-            }
-        }
-        *counts.0 += 1;
         self.surface.signed_distance(p, reach).ok_or(reach)
+    }
+
+    fn exact_query(
+        &self,
+        p: &Point3<f64>,
+        threshold: f64,
+        queries: &mut u64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        *queries += 1;
+        // only a surface point within the threshold (p outside) or within the deepest
+        // penetration resolved here (p inside) matters, as `may_be_within` culls: a
+        // search radius of the insert's thickness made each query visit every facet
+        // within ~1 cm (10 % of the step's instructions went to nodes ~9 mm away)
+        let reach = (threshold.max(0.0) + BAND_SLACK).max(self.max_penetration);
+        let (d, n) = self.surface.signed_distance(p, reach)?;
+        (d <= threshold).then_some((d, n))
     }
 
     fn culled_nodes(&self, state: &FemurState, blocks: &[Block], out: &mut Vec<u32>) {

@@ -14,10 +14,6 @@ use parry3d_f64::shape::TrianglePointLocation;
 
 use crate::geometry::{Bounds, Mesh};
 
-/// What [`FemurSurface::signed_distance_among`] finds: the signed distance and normal
-/// (`None` beyond the search radius) and the closest point (femur frame).
-pub type AmongHit = (Option<(f64, Vector3<f64>)>, Point3<f64>);
-
 /// A femoral surface as a signed distance in the femur frame.
 pub trait FemurSurface: Send + Sync {
     /// Signed distance `D` [m] from `p` (femur frame) to the surface and the outward unit
@@ -36,22 +32,6 @@ pub trait FemurSurface: Send + Sync {
     /// means p lies outside the femur, at least that far from its surface; 0 if unknown.
     fn outside_lower_bound(&self, _p: &Point3<f64>) -> f64 {
         0.0
-    }
-
-    /// [`Self::signed_distance`] over the triangles `tris` of the mesh alone (no search
-    /// of the whole mesh), with the closest point found: the same result as the full
-    /// query wherever the closest triangle is among them. `Err(())` where the surface
-    /// is not a mesh or the triangles cannot say: more than 16 of them, none at all, a
-    /// closest point on an edge or vertex not all of whose triangles are among them, no
-    /// pseudo-normals.
-    #[allow(clippy::result_unit_err)]
-    fn signed_distance_among(
-        &self,
-        _p: &Point3<f64>,
-        _tris: &[u32],
-        _max_dist: f64,
-    ) -> Result<AmongHit, ()> {
-        Err(())
     }
 
     /// Bounding box of the surface, femur frame.
@@ -80,11 +60,6 @@ pub struct MeshSurface {
     /// Per triangle: bits 0–2 the edges AB, BC, AC, bits 3–5 the vertices A, B, C that lie
     /// on an open boundary (parry's feature order).
     open: Vec<u8>,
-    /// Per vertex, the number of triangles that use it.
-    valence: Vec<u32>,
-    /// Per triangle, its plane: unit normal n and offset c (`n·x − c` the signed
-    /// distance of x to the plane) [m].
-    planes: Vec<[f64; 4]>,
 }
 
 impl MeshSurface {
@@ -94,28 +69,11 @@ impl MeshSurface {
         let bounds = mesh.bounds()?;
         let lb = LowerBoundGrid::build(&tm, &bounds, 0.002, 0.005);
         let open = open_features(tm.indices(), tm.vertices().len());
-        let mut valence = vec![0u32; tm.vertices().len()];
-        for t in tm.indices() {
-            for &v in t {
-                valence[v as usize] += 1;
-            }
-        }
-        let planes = tm
-            .triangles()
-            .map(|t| {
-                let n = t
-                    .normal()
-                    .map_or(parry3d_f64::na::Vector3::zeros(), |n| n.into_inner());
-                [n.x, n.y, n.z, n.dot(&t.a.coords)]
-            })
-            .collect();
         Some(MeshSurface {
             mesh: tm,
             bounds,
             lb,
             open,
-            valence,
-            planes,
         })
     }
 
@@ -167,17 +125,12 @@ fn na_p(p: &Point3<f64>) -> parry3d_f64::na::Point3<f64> {
     parry3d_f64::na::Point3::new(p.x, p.y, p.z)
 }
 
-impl MeshSurface {
-    /// The signed distance from the closest point `proj` on triangle `tri` (at feature
-    /// `loc`, sign from the pseudo-normals) as the type's docs describe.
-    fn finish(
-        &self,
-        q: &parry3d_f64::na::Point3<f64>,
-        proj: &parry3d_f64::query::PointProjection,
-        tri: u32,
-        loc: TrianglePointLocation,
-        max_dist: f64,
-    ) -> Option<(f64, Vector3<f64>)> {
+impl FemurSurface for MeshSurface {
+    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
+        let q = na_p(p);
+        let (proj, (tri, loc)) = self
+            .mesh
+            .project_local_point_and_get_location_with_max_dist(&q, false, max_dist.abs())?;
         let bits = self.open[tri as usize];
         let on_open = match loc {
             TrianglePointLocation::OnEdge(e, _) => bits & (1 << e) != 0,
@@ -189,13 +142,13 @@ impl MeshSurface {
             let t = self.mesh.triangle(tri);
             let sn = (t.b - t.a).cross(&(t.c - t.a));
             let nn = sn / sn.norm();
-            let d = (*q - t.a).dot(&nn);
+            let d = (q - t.a).dot(&nn);
             if d > max_dist {
                 return None;
             }
             return Some((d, Vector3::new(nn.x, nn.y, nn.z)));
         }
-        let diff = *q - proj.point;
+        let diff = q - proj.point;
         let dist = diff.norm();
         let d = if proj.is_inside { -dist } else { dist };
         let n = if dist > 1e-12 {
@@ -208,104 +161,6 @@ impl MeshSurface {
             Vector3::new(v.x, v.y, v.z)
         };
         Some((d, n))
-    }
-}
-
-impl FemurSurface for MeshSurface {
-    fn signed_distance(&self, p: &Point3<f64>, max_dist: f64) -> Option<(f64, Vector3<f64>)> {
-        let q = na_p(p);
-        let (proj, (tri, loc)) = self
-            .mesh
-            .project_local_point_and_get_location_with_max_dist(&q, false, max_dist.abs())?;
-        self.finish(&q, &proj, tri, loc, max_dist)
-    }
-
-    fn signed_distance_among(
-        &self,
-        p: &Point3<f64>,
-        tris: &[u32],
-        max_dist: f64,
-    ) -> Result<AmongHit, ()> {
-        let q = na_p(p);
-        let pseudo = self.mesh.pseudo_normals_if_oriented().ok_or(())?;
-        // the triangles by the distance to their planes, a lower bound of the distance to
-        // each: once it exceeds the closest distance found, no later triangle is closer
-        if tris.len() > 16 {
-            return Err(());
-        }
-        let mut order = [(0.0f64, 0u32); 16];
-        let n = tris.len();
-        for (o, &tri) in order.iter_mut().zip(tris) {
-            let [nx, ny, nz, c] = self.planes[tri as usize];
-            *o = ((nx * q.x + ny * q.y + nz * q.z - c).abs(), tri);
-        }
-        let order = &mut order[..n];
-        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        let mut best: Option<(
-            f64,
-            parry3d_f64::query::PointProjection,
-            u32,
-            TrianglePointLocation,
-        )> = None;
-        for &(pd, tri) in order.iter() {
-            if let Some(b) = &best {
-                // (rounding: a triangle at the same distance is still projected)
-                if pd * pd > b.0 * (1.0 + 1e-9) {
-                    break;
-                }
-            }
-            let t = self.mesh.triangle(tri);
-            let (proj, loc) = t.project_local_point_and_get_location(&q, false);
-            let d2 = (q - proj.point).norm_squared();
-            if best.as_ref().is_none_or(|b| d2 < b.0) {
-                best = Some((d2, proj, tri, loc));
-            }
-        }
-        let (d2, mut proj, tri, loc) = best.ok_or(())?;
-        // a closest point on an edge or a vertex: every triangle around that feature
-        // must be among `tris`, else one of them (not searched) may be closer
-        let idx = self.mesh.indices();
-        let uses = |vs: &[u32]| {
-            tris.iter()
-                .filter(|&&t| vs.iter().all(|v| idx[t as usize].contains(v)))
-                .count()
-        };
-        let tv = idx[tri as usize];
-        let complete = match loc {
-            TrianglePointLocation::OnEdge(e, _) => {
-                let (a, b) = [(0, 1), (1, 2), (0, 2)][e as usize];
-                self.open[tri as usize] & (1 << e) != 0 || uses(&[tv[a], tv[b]]) >= 2
-            }
-            TrianglePointLocation::OnVertex(v) => {
-                let v = tv[v as usize];
-                uses(&[v]) == self.valence[v as usize] as usize
-            }
-            _ => true,
-        };
-        if !complete {
-            return Err(());
-        }
-        let foot = Point3::new(proj.point.x, proj.point.y, proj.point.z);
-        if d2.sqrt() > max_dist.abs() {
-            return Ok((None, foot));
-        }
-        // the sign as the mesh query gives it: from the pseudo-normal of the feature
-        let pn = match loc {
-            TrianglePointLocation::OnFace(..) | TrianglePointLocation::OnSolid => {
-                Some(self.mesh.triangle(tri).scaled_normal())
-            }
-            TrianglePointLocation::OnEdge(i, _) => pseudo
-                .edges_pseudo_normal
-                .get(tri as usize)
-                .map(|pn| pn[i as usize]),
-            TrianglePointLocation::OnVertex(i) => pseudo
-                .vertices_pseudo_normal
-                .get(self.mesh.indices()[tri as usize][i as usize] as usize)
-                .copied(),
-        };
-        let pn = pn.ok_or(())?;
-        proj.is_inside = (q - proj.point).dot(&pn) <= 0.0;
-        Ok((self.finish(&q, &proj, tri, loc, max_dist), foot))
     }
 
     fn distance_lower_bound(&self, p: &Point3<f64>, want: f64) -> f64 {
