@@ -3,7 +3,7 @@
 //! against the scalar one; coherence and block culling against full passes.
 
 use knee_core::contact::simd::Kernel;
-use knee_core::contact::{sequence, ContactModel, FemurState, NoFriction};
+use knee_core::contact::{sequence, ContactModel, FemurState, FrictionStage, NoFriction};
 use knee_core::geometry::ImplantKind;
 use knee_core::kinematics;
 use knee_core::SimParams as Params;
@@ -414,4 +414,86 @@ fn a_sphere_stl_is_answered_by_the_height_maps_across_the_mid_plane() {
     assert_eq!(s.stats().exact_queries, 0, "the maps answer every node");
     assert!((res.force.y / f_closed - 1.0).abs() < 0.01);
     assert!((area / (PI * (2.0 * r * delta - delta * delta)) - 1.0).abs() < 0.03);
+}
+
+/// A friction stage with the batched tractions of the simulation's static laws.
+struct Batched {
+    law: knee_core::friction::Friction,
+    work: knee_core::friction::TractionWork,
+}
+
+impl FrictionStage for Batched {
+    fn traction(
+        &mut self,
+        n: &knee_core::contact::NodeContact,
+        c: &knee_core::contact::CondyleSummary,
+    ) -> Vector3<f64> {
+        let cx = self.law.context(c.max_pressure, 1.0, 0.02);
+        self.law.traction(&n.slip_velocity, n.pressure, &cx)
+    }
+
+    #[inline(always)]
+    fn tractions(
+        &mut self,
+        nodes: &mut [knee_core::contact::NodeContact],
+        c: &knee_core::contact::CondyleSummary,
+    ) {
+        let cx = self.law.context(c.max_pressure, 1.0, 0.02);
+        let work = &mut self.work;
+        self.law.tractions(
+            nodes,
+            |n| (n.slip_velocity, n.pressure),
+            |n, t| n.traction = t,
+            &cx,
+            work,
+        );
+    }
+}
+
+#[test]
+fn avx2_pressure_pass_gives_the_portable_pass_values_bit_for_bit() {
+    // the pass's AVX2 build must not change a bit: same IEEE operations, same order
+    if Kernel::detect() != Kernel::Avx2 {
+        eprintln!("note: no AVX2 on this CPU; only the portable pass runs");
+    }
+    use knee_core::friction::{Friction, FrictionParams, ModelName};
+    let m = builtin(0.0004);
+    let mut contacts = 0;
+    for model in [ModelName::B2, ModelName::A3, ModelName::CoulombStiction] {
+        let law = Friction::from_params(&FrictionParams {
+            model,
+            ..FrictionParams::default()
+        })
+        .unwrap();
+        for st in sequence::gait_like(&m, 12, 1.1) {
+            let (mut sa, mut sb) = (m.scratch(), m.scratch());
+            let mut fa = Batched {
+                law,
+                work: Default::default(),
+            };
+            let mut fb = Batched {
+                law,
+                work: Default::default(),
+            };
+            let a = m.evaluate_with(&st, &mut sa, &[], &mut fa);
+            let b = m.evaluate_portable(&st, &mut sb, &[], &mut fb);
+            // Debug prints each f64 so that it reads back to the same bits
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{model}");
+            assert_eq!(
+                format!("{:?}", sa.contacts()),
+                format!("{:?}", sb.contacts()),
+                "{model}"
+            );
+            // and the per-node friction calls give what the batch gives
+            let mut fc = |n: &knee_core::contact::NodeContact,
+                          c: &knee_core::contact::CondyleSummary| {
+                fa.traction(n, c)
+            };
+            let mut sc = m.scratch();
+            let c = m.evaluate_with(&st, &mut sc, &[], &mut fc);
+            assert_eq!(format!("{a:?}"), format!("{c:?}"), "{model}");
+            contacts += sa.contacts().len();
+        }
+    }
+    assert!(contacts > 3000, "{contacts} contacts compared");
 }

@@ -405,6 +405,16 @@ pub struct ContactResult {
 pub trait FrictionStage {
     /// Traction on the femur at `node` [Pa].
     fn traction(&mut self, node: &NodeContact, condyle: &CondyleSummary) -> Vector3<f64>;
+
+    /// The traction at each of a condyle's `nodes`, in order, into their `traction`
+    /// fields. The default calls [`FrictionStage::traction`] node by node; a stage may
+    /// batch them (e.g. [`crate::friction::Friction::tractions`]) if each node's value
+    /// stays the one its own call would give.
+    fn tractions(&mut self, nodes: &mut [NodeContact], condyle: &CondyleSummary) {
+        for n in nodes {
+            n.traction = self.traction(n, condyle);
+        }
+    }
 }
 
 impl<F: FnMut(&NodeContact, &CondyleSummary) -> Vector3<f64>> FrictionStage for F {
@@ -1060,6 +1070,31 @@ impl ContactModel {
         relaxed: &[f64],
         friction: &mut F,
     ) -> ContactResult {
+        self.evaluate_on(state, scratch, relaxed, friction, false)
+    }
+
+    /// [`ContactModel::evaluate_with`] with the pressure and friction pass in its
+    /// portable build (SSE2) even where the CPU has AVX2: for tests that check the two
+    /// builds give the same values bit for bit.
+    #[doc(hidden)]
+    pub fn evaluate_portable<F: FrictionStage + ?Sized>(
+        &self,
+        state: &FemurState,
+        scratch: &mut ContactScratch,
+        relaxed: &[f64],
+        friction: &mut F,
+    ) -> ContactResult {
+        self.evaluate_on(state, scratch, relaxed, friction, true)
+    }
+
+    fn evaluate_on<F: FrictionStage + ?Sized>(
+        &self,
+        state: &FemurState,
+        scratch: &mut ContactScratch,
+        relaxed: &[f64],
+        friction: &mut F,
+        portable: bool,
+    ) -> ContactResult {
         let tested = self.detect(state, scratch);
         let ContactScratch {
             out, contacts, aux, ..
@@ -1068,7 +1103,11 @@ impl ContactModel {
         contacts.clear();
         let mut res = ContactResult::default();
         for (c, part) in [(0, medial), (1, lateral)] {
-            res.condyles[c] = self.condyle_pass(state, part, relaxed, contacts, friction);
+            res.condyles[c] = if portable {
+                self.condyle_pass_in(state, part, relaxed, contacts, friction)
+            } else {
+                self.condyle_pass(state, part, relaxed, contacts, friction)
+            };
         }
         Self::finish(&mut res, contacts.len(), tested);
         res
@@ -1619,6 +1658,41 @@ impl ContactModel {
         contacts: &mut Vec<NodeContact>,
         stage: &mut F,
     ) -> CondyleSummary {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == simd::Kernel::Avx2 {
+            // SAFETY: the model's kernel is AVX2 only where run-time detection found it
+            // on this CPU
+            return unsafe { self.condyle_pass_avx2(state, hits, relaxed, contacts, stage) };
+        }
+        self.condyle_pass_in(state, hits, relaxed, contacts, stage)
+    }
+
+    /// [`Self::condyle_pass`] compiled for AVX2: the same operations in the same order
+    /// (AVX2 brings no fused multiply–add, and nothing is reassociated), so the same
+    /// values bit for bit, in VEX encoding with three operands instead of SSE2's two
+    /// (fewer register copies and spills; docs/performance.md has the figures).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn condyle_pass_avx2<F: FrictionStage + ?Sized>(
+        &self,
+        state: &FemurState,
+        hits: [&[Hit]; 2],
+        relaxed: &[f64],
+        contacts: &mut Vec<NodeContact>,
+        stage: &mut F,
+    ) -> CondyleSummary {
+        self.condyle_pass_in(state, hits, relaxed, contacts, stage)
+    }
+
+    #[inline(always)]
+    fn condyle_pass_in<F: FrictionStage + ?Sized>(
+        &self,
+        state: &FemurState,
+        hits: [&[Hit]; 2],
+        relaxed: &[f64],
+        contacts: &mut Vec<NodeContact>,
+        stage: &mut F,
+    ) -> CondyleSummary {
         let mut cs = CondyleSummary::default();
         let beta = if relaxed.len() == self.grid.nodes.len() {
             self.maxwell_ratio
@@ -1686,8 +1760,8 @@ impl ContactModel {
             cs.centre_of_pressure = Point3::from(cop / cs.load);
         }
         let (mut ff, mut fm) = (Vector3::zeros(), Vector3::zeros());
-        for c in &mut contacts[first..] {
-            c.traction = stage.traction(c, &cs);
+        stage.tractions(&mut contacts[first..], &cs);
+        for c in &contacts[first..] {
             let f = c.traction * c.area;
             ff += f;
             fm += (c.femur_point.coords - x).cross(&f);

@@ -847,15 +847,55 @@ impl Friction {
             return Vector3::zeros();
         }
         let s = u_t.norm();
-        match self.eval(s, pressure, ctx) {
-            Eval::Slide { mu, viscous } => {
-                if s == 0.0 {
-                    Vector3::zeros()
-                } else {
-                    u_t * (-(mu * pressure + viscous) / s)
-                }
-            }
-            Eval::Stick { limit } => stick(ctx.external_traction, limit * pressure),
+        resolve(u_t, pressure, s, self.eval(s, pressure, ctx), ctx)
+    }
+
+    /// [`Friction::traction`] at every node of `nodes`, each node's slip velocity and
+    /// pressure read by `slip` and its traction handed to `set`: the same values, bit
+    /// for bit, as a call per node.
+    ///
+    /// Node by node, the traction is one long chain of dependent operations (the slip
+    /// speed's square root, the coefficient law, the speed law's exponential, the
+    /// division by the speed) that leaves the CPU waiting. Here it is taken in three
+    /// passes over the nodes, each of short independent iterations that the CPU
+    /// overlaps: the speeds, the law at each node, the tractions. `work` keeps the
+    /// per-node values between the passes (reused, so nothing is allocated once it has
+    /// grown). LuGre and Dahl have no per-node static traction to batch: their
+    /// simulation advances each node's bristle (see `crate::sim`).
+    #[inline(always)]
+    pub fn tractions<N>(
+        &self,
+        nodes: &mut [N],
+        slip: impl Fn(&N) -> (Vector3<f64>, f64),
+        mut set: impl FnMut(&mut N, Vector3<f64>),
+        ctx: &FrictionContext,
+        work: &mut TractionWork,
+    ) {
+        let TractionWork { speed, law } = work;
+        speed.clear();
+        law.clear();
+        speed.reserve(nodes.len());
+        law.reserve(nodes.len());
+        // plain loops (not `extend`, which is not inlined): the passes then take the
+        // caller's target features (the contact pass's AVX2 build)
+        for n in nodes.iter() {
+            speed.push(slip(n).0.norm());
+        }
+        for (n, &s) in nodes.iter().zip(speed.iter()) {
+            let p = slip(n).1;
+            law.push(if p <= 0.0 {
+                None
+            } else {
+                Some(self.eval(s, p, ctx))
+            });
+        }
+        for ((n, &s), e) in nodes.iter_mut().zip(speed.iter()).zip(law.iter()) {
+            let (u, p) = slip(n);
+            let t = match e {
+                Some(e) => resolve(&u, p, s, *e, ctx),
+                None => Vector3::zeros(),
+            };
+            set(n, t);
         }
     }
 
@@ -974,6 +1014,37 @@ impl Friction {
             _ => Vector3::zeros(),
         }
     }
+}
+
+/// The traction [Pa] at slip `u_t`, pressure σ > 0 and slip speed `s = ‖u_t‖` of the
+/// law's evaluation `e` there.
+#[inline(always)]
+fn resolve(
+    u_t: &Vector3<f64>,
+    pressure: f64,
+    s: f64,
+    e: Eval,
+    ctx: &FrictionContext,
+) -> Vector3<f64> {
+    match e {
+        Eval::Slide { mu, viscous } => {
+            if s == 0.0 {
+                Vector3::zeros()
+            } else {
+                u_t * (-(mu * pressure + viscous) / s)
+            }
+        }
+        Eval::Stick { limit } => stick(ctx.external_traction, limit * pressure),
+    }
+}
+
+/// The per-node values [`Friction::tractions`] keeps between its passes.
+#[derive(Debug, Clone, Default)]
+pub struct TractionWork {
+    /// ‖u_t‖ [m/s].
+    speed: Vec<f64>,
+    /// The law at each node (None where σ ≤ 0).
+    law: Vec<Option<Eval>>,
 }
 
 /// The sticking traction: −t_e bounded by `limit` [Pa]; zero when t_e is unknown.

@@ -446,3 +446,43 @@ fn defaults_are_the_papers() {
     );
     assert!(close(d.chi, 1.5384615, 1e-7));
 }
+
+#[test]
+fn batched_tractions_equal_the_per_node_ones_bit_for_bit() {
+    // every model, over speeds on both sides of v0 (and zero), pressures across the
+    // coefficient laws' branches (and σ ≤ 0), directions in 3D; with and without a
+    // known external traction (the sticking laws' branch)
+    let mut nodes = Vec::new();
+    for (k, s) in [0.0, 1e-9, 1e-4, 0.002, 0.005, 0.0071, 0.05, 0.3]
+        .iter()
+        .enumerate()
+    {
+        for p in [-1.0, 0.0, 1e5, 0.37e6, 1.1e6, 5e6, 3e7] {
+            let a = 0.7 * k as f64 + p * 1e-7;
+            let dir = Vector3::new(a.cos(), 0.3 * a.sin(), a.sin()).normalize();
+            nodes.push((dir * *s, p, Vector3::zeros()));
+        }
+    }
+    let t_e = Vector3::new(3e5, -1e5, 2e5);
+    let c1_ctx = law(ModelName::C1).context(5e6, 1.0, 0.01);
+    let mut work = TractionWork::default();
+    let mut compared = 0;
+    for m in ModelName::ALL {
+        let f = law(m);
+        if f.is_dynamic() {
+            continue;
+        }
+        let base = if m == ModelName::C1 { c1_ctx } else { ctx() };
+        for c in [base, base.with_external_traction(t_e)] {
+            f.tractions(&mut nodes, |n| (n.0, n.1), |n, t| n.2 = t, &c, &mut work);
+            for n in &nodes {
+                let want = f.traction(&n.0, n.1, &c);
+                for k in 0..3 {
+                    assert_eq!(n.2[k].to_bits(), want[k].to_bits(), "{m}: {n:?}");
+                }
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 1000, "{compared}");
+}

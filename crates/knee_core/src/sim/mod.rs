@@ -53,11 +53,12 @@ pub use observe::Observation;
 pub use params::SimParams;
 
 use crate::contact::{
-    CondyleSummary, ContactModel, ContactScratch, DetectionStats, FemurState, NodeContact,
+    CondyleSummary, ContactModel, ContactScratch, DetectionStats, FemurState, FrictionStage,
+    NodeContact,
 };
 use crate::dynamics::{self, Accelerations, Flexion, Wrench};
 use crate::error::{Error, Result};
-use crate::friction::{bristle_advance, Friction, FrictionParams};
+use crate::friction::{bristle_advance, Friction, FrictionParams, TractionWork};
 use crate::gait::{FlexionState, MotionState};
 use crate::integrator::{ErrorWeights, OdeSystem, Rkf45, StepReport, StepStats, STAGE_NODES};
 use crate::kinematics;
@@ -635,6 +636,8 @@ pub struct EfContact {
     rates: Vec<f64>,
     /// The lateral condyle's rates while it is evaluated (appended to `rates`).
     rates_lateral: Vec<f64>,
+    /// The two condyles' friction batches' per-node values.
+    traction_work: [TractionWork; 2],
     /// Cores to take a second thread from ([`ContactStage::share_cores`]). While it is
     /// set, the stage holds one of them exactly when it runs on two threads.
     budget: Option<crate::parallel::CoreBudget>,
@@ -657,6 +660,7 @@ impl EfContact {
             scratch,
             rates: Vec::new(),
             rates_lateral: Vec::new(),
+            traction_work: Default::default(),
             budget: None,
             next: Vec::new(),
         }
@@ -800,9 +804,10 @@ impl ContactStage for EfContact {
         let (rm, rl) = (&mut self.rates, &mut self.rates_lateral);
         rm.clear();
         rl.clear();
+        let [wm, wl] = &mut self.traction_work;
         let res = {
-            let mut medial = friction_stage(pose, friction, &memory, rm);
-            let mut lateral = friction_stage(pose, friction, &memory, rl);
+            let mut medial = FrictionStep::new(pose, friction, &memory, rm, wm);
+            let mut lateral = FrictionStep::new(pose, friction, &memory, rl, wl);
             self.model.evaluate_pair(
                 &state,
                 &mut self.scratch,
@@ -904,38 +909,85 @@ impl Drop for EfContact {
 }
 
 /// The friction stage of one condyle: its friction context from its summary (once per
-/// evaluation), then each node's traction from the static law or, under LuGre and
-/// Dahl, from its bristle deflection (the rate of each pushed to `rates`, in the order
-/// of the condyle's contacts).
-fn friction_stage<'a>(
+/// evaluation), then each node's traction from the static law (batched,
+/// [`Friction::tractions`]) or, under LuGre and Dahl, from its bristle deflection (the
+/// rate of each pushed to `rates`, in the order of the condyle's contacts).
+struct FrictionStep<'a> {
     pose: &'a FemurKinematics,
     friction: &'a Friction,
-    memory: &'a NodeMemory<'_>,
+    memory: &'a NodeMemory<'a>,
     rates: &'a mut Vec<f64>,
-) -> impl FnMut(&NodeContact, &CondyleSummary) -> Vector3<f64> + Send + 'a {
-    let mut ctx: Option<crate::friction::FrictionContext> = None;
-    let dynamic = friction.is_dynamic();
-    move |n: &NodeContact, c: &CondyleSummary| {
-        let cx = ctx.get_or_insert_with(|| {
+    work: &'a mut TractionWork,
+    ctx: Option<crate::friction::FrictionContext>,
+}
+
+impl<'a> FrictionStep<'a> {
+    fn new(
+        pose: &'a FemurKinematics,
+        friction: &'a Friction,
+        memory: &'a NodeMemory<'a>,
+        rates: &'a mut Vec<f64>,
+        work: &'a mut TractionWork,
+    ) -> FrictionStep<'a> {
+        FrictionStep {
+            pose,
+            friction,
+            memory,
+            rates,
+            work,
+            ctx: None,
+        }
+    }
+
+    fn context(&mut self, c: &CondyleSummary) -> crate::friction::FrictionContext {
+        let (pose, friction) = (self.pose, self.friction);
+        *self.ctx.get_or_insert_with(|| {
             let (srr, v_m) = rolling(pose, c);
             friction.context(c.max_pressure, srr, v_m)
-        });
-        if !dynamic {
-            return friction.traction(&n.slip_velocity, n.pressure, cx);
+        })
+    }
+}
+
+impl FrictionStage for FrictionStep<'_> {
+    fn traction(&mut self, n: &NodeContact, c: &CondyleSummary) -> Vector3<f64> {
+        let cx = self.context(c);
+        let friction = self.friction;
+        if !friction.is_dynamic() {
+            return friction.traction(&n.slip_velocity, n.pressure, &cx);
         }
         // the node's deflection carried from the step's start with this evaluation's
         // slip held (exact for ż = u_t − a·z); a node new in contact starts relaxed
         let u = &n.slip_velocity;
-        let a = friction.bristle_relaxation(u, n.pressure, cx);
-        rates.push(a);
-        let z0 = memory
+        let a = friction.bristle_relaxation(u, n.pressure, &cx);
+        self.rates.push(a);
+        let z0 = self
+            .memory
             .bristle
             .get(n.index as usize)
             .map(|z| tangential(z, &n.normal))
             .unwrap_or_default();
-        let z = bristle_advance(&z0, u, a, memory.elapsed);
+        let z = bristle_advance(&z0, u, a, self.memory.elapsed);
         let zdot = u - z * a;
         friction.bristle_traction(&z, &zdot, u, n.pressure)
+    }
+
+    // inlined into the contact pass (and its AVX2 build)
+    #[inline(always)]
+    fn tractions(&mut self, nodes: &mut [NodeContact], c: &CondyleSummary) {
+        if self.friction.is_dynamic() || nodes.is_empty() {
+            for n in nodes {
+                n.traction = self.traction(n, c);
+            }
+            return;
+        }
+        let cx = self.context(c);
+        self.friction.tractions(
+            nodes,
+            |n| (n.slip_velocity, n.pressure),
+            |n, t| n.traction = t,
+            &cx,
+            self.work,
+        );
     }
 }
 
