@@ -1323,10 +1323,14 @@ impl ContactModel {
         state: &FemurState,
     ) {
         let x0 = state.position;
+        // the largest distance as the root of the largest square: a correctly rounded
+        // square root is monotonic, so this is the largest of the norms to the bit,
+        // with one root instead of one per node
         b.reach = nodes
             .iter()
-            .map(|&i| (self.grid.nodes[i as usize].position.coords - x0).norm())
-            .fold(0.0, f64::max);
+            .map(|&i| (self.grid.nodes[i as usize].position.coords - x0).norm_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
         std::mem::swap(&mut b.nodes, nodes);
         std::mem::swap(&mut b.dist, dist);
         self.soa.gather_into(&b.nodes, &mut b.soa);
