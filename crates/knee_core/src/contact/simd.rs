@@ -351,7 +351,7 @@ mod avx2 {
         let near = set(super::NORMAL_BELOW);
         let nzv = _mm256_set1_epi32(k.nz);
         // vertex records are 4 f32 (r, g, r_θ/r, r_z): element index 4·vertex
-        let nz4 = _mm256_set1_epi32(4 * k.nz);
+        let k_nz = k.nz;
         // rows of eight lanes' records → one vector per record field
         let transpose = |v: [__m256; 8]| -> [__m256; 8] {
             let t0 = _mm256_unpacklo_ps(v[0], v[1]);
@@ -382,109 +382,128 @@ mod avx2 {
             ]
         };
         let base = map.data.as_ptr();
+        // Two passes over each chunk of BLOCKS × 8 nodes: first every block's cell
+        // (index, fractions, ρ, e) with no load from the map, then the map's corners and
+        // the depths. One pass per block made each block wait through its whole chain
+        // (square root, division, index, then the loads); with the indices in memory
+        // the second pass's loads issue at once, many blocks in flight. Each lane does
+        // the same operations as in one pass, so the values are the same to the bit.
+        const BLOCKS: usize = 8;
         let mut n = range.start;
         while n < range.end {
-            // SAFETY: the padding guarantees n + 8 ≤ soa.x.len() and n − off + 8 ≤ out lengths
-            let dx = _mm256_sub_ps(_mm256_loadu_ps(soa.x.as_ptr().add(n)), x0);
-            let dy = _mm256_sub_ps(_mm256_loadu_ps(soa.y.as_ptr().add(n)), y0);
-            let dz = _mm256_sub_ps(_mm256_loadu_ps(soa.z.as_ptr().add(n)), z0);
-            let px = _mm256_fmadd_ps(
-                rt[2],
-                dz,
-                _mm256_fmadd_ps(rt[1], dy, _mm256_mul_ps(rt[0], dx)),
-            );
-            let py = _mm256_fmadd_ps(
-                rt[5],
-                dz,
-                _mm256_fmadd_ps(rt[4], dy, _mm256_mul_ps(rt[3], dx)),
-            );
-            let pz = _mm256_fmadd_ps(
-                rt[8],
-                dz,
-                _mm256_fmadd_ps(rt[7], dy, _mm256_mul_ps(rt[6], dx)),
-            );
-            let ex = _mm256_sub_ps(px, ax);
-            let ey = _mm256_sub_ps(py, ay);
-            let u = _mm256_fmadd_ps(ey, dc1, _mm256_mul_ps(ex, dc0));
-            let w = _mm256_fmadd_ps(ey, pc1, _mm256_mul_ps(ex, pc0));
-            let rho = _mm256_sqrt_ps(_mm256_fmadd_ps(w, w, _mm256_mul_ps(u, u)));
-            let den = _mm256_add_ps(rho, u);
-            let t = _mm256_div_ps(w, den);
-            let fi = _mm256_mul_ps(_mm256_sub_ps(t, t0), inv_dt);
-            let fj = _mm256_mul_ps(_mm256_sub_ps(pz, mz0), inv_dz);
-            let ok = _mm256_and_ps(
-                _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(den, _mm256_mul_ps(eps, rho)),
+            let blocks = (range.end - n).div_ceil(8).min(BLOCKS);
+            let mut at = [0i32; 8 * BLOCKS];
+            let mut cell = [[zero; 6]; BLOCKS];
+            for (k, c) in cell.iter_mut().enumerate().take(blocks) {
+                let m = n + 8 * k;
+                // SAFETY: the padding guarantees m + 8 ≤ soa.x.len()
+                let dx = _mm256_sub_ps(_mm256_loadu_ps(soa.x.as_ptr().add(m)), x0);
+                let dy = _mm256_sub_ps(_mm256_loadu_ps(soa.y.as_ptr().add(m)), y0);
+                let dz = _mm256_sub_ps(_mm256_loadu_ps(soa.z.as_ptr().add(m)), z0);
+                let px = _mm256_fmadd_ps(
+                    rt[2],
+                    dz,
+                    _mm256_fmadd_ps(rt[1], dy, _mm256_mul_ps(rt[0], dx)),
+                );
+                let py = _mm256_fmadd_ps(
+                    rt[5],
+                    dz,
+                    _mm256_fmadd_ps(rt[4], dy, _mm256_mul_ps(rt[3], dx)),
+                );
+                let pz = _mm256_fmadd_ps(
+                    rt[8],
+                    dz,
+                    _mm256_fmadd_ps(rt[7], dy, _mm256_mul_ps(rt[6], dx)),
+                );
+                let ex = _mm256_sub_ps(px, ax);
+                let ey = _mm256_sub_ps(py, ay);
+                let u = _mm256_fmadd_ps(ey, dc1, _mm256_mul_ps(ex, dc0));
+                let w = _mm256_fmadd_ps(ey, pc1, _mm256_mul_ps(ex, pc0));
+                let rho = _mm256_sqrt_ps(_mm256_fmadd_ps(w, w, _mm256_mul_ps(u, u)));
+                let den = _mm256_add_ps(rho, u);
+                let t = _mm256_div_ps(w, den);
+                let fi = _mm256_mul_ps(_mm256_sub_ps(t, t0), inv_dt);
+                let fj = _mm256_mul_ps(_mm256_sub_ps(pz, mz0), inv_dz);
+                let ok = _mm256_and_ps(
                     _mm256_and_ps(
-                        _mm256_cmp_ps::<_CMP_GE_OQ>(fi, zero),
-                        _mm256_cmp_ps::<_CMP_LT_OQ>(fi, imax),
+                        _mm256_cmp_ps::<_CMP_GT_OQ>(den, _mm256_mul_ps(eps, rho)),
+                        _mm256_and_ps(
+                            _mm256_cmp_ps::<_CMP_GE_OQ>(fi, zero),
+                            _mm256_cmp_ps::<_CMP_LT_OQ>(fi, imax),
+                        ),
                     ),
-                ),
-                _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_GE_OQ>(fj, zero),
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(fj, jmax),
-                ),
-            );
-            // clamp so every gather stays in bounds (max/min return the second operand
-            // for NaN input, i.e. a finite bound)
-            let fic = _mm256_min_ps(_mm256_max_ps(fi, zero), icap);
-            let fjc = _mm256_min_ps(_mm256_max_ps(fj, zero), jcap);
-            let ii = _mm256_cvttps_epi32(fic);
-            let jj = _mm256_cvttps_epi32(fjc);
-            let a = _mm256_sub_ps(fi, _mm256_cvtepi32_ps(ii));
-            let b = _mm256_sub_ps(fj, _mm256_cvtepi32_ps(jj));
-            let idx = _mm256_slli_epi32::<2>(_mm256_add_epi32(_mm256_mullo_epi32(ii, nzv), jj));
-            let idxn = _mm256_add_epi32(idx, nz4);
-            // The two corners (i, j) and (i, j + 1) of a lane's cell are adjacent records,
-            // 8 consecutive f32 (r, g, r_θ/r, r_z twice): one unaligned 256-bit load per
-            // lane and row, then an 8×8 transpose gives every field of both corners for
-            // all 8 lanes. The same values as 16 gathers of single fields, without them
-            // (a gather is microcoded on the x86 cores this runs on).
-            let mut at = [0i32; 8];
-            let mut atn = [0i32; 8];
-            _mm256_storeu_si256(at.as_mut_ptr().cast(), idx);
-            _mm256_storeu_si256(atn.as_mut_ptr().cast(), idxn);
-            let [r00, g00, h00, z00, r01, g01, h01, z01] = transpose(core::array::from_fn(|l| {
-                _mm256_loadu_ps(base.add(at[l] as usize))
-            }));
-            let [r10, g10, h10, z10, r11, g11, h11, z11] = transpose(core::array::from_fn(|l| {
-                _mm256_loadu_ps(base.add(atn[l] as usize))
-            }));
-            let lerp = |(v00, v01, v10, v11): (__m256, __m256, __m256, __m256)| {
-                let c0 = _mm256_fmadd_ps(b, _mm256_sub_ps(v01, v00), v00);
-                let c1 = _mm256_fmadd_ps(b, _mm256_sub_ps(v11, v10), v10);
-                _mm256_fmadd_ps(a, _mm256_sub_ps(c1, c0), c0)
-            };
-            let rr = lerp((r00, r01, r10, r11));
-            let gmin = _mm256_min_ps(_mm256_min_ps(g00, g01), _mm256_min_ps(g10, g11));
-            // g's sign bit marks coarse vertices; the depth uses |g|
-            let abs = |v: __m256| _mm256_andnot_ps(sign, v);
-            let gg = lerp((abs(g00), abs(g01), abs(g10), abs(g11)));
-            let d = _mm256_mul_ps(_mm256_sub_ps(rho, rr), gg);
-            let d = _mm256_blendv_ps(nan, d, ok);
-            // precise (all corners g > 0): +g, else −g
-            let precise = _mm256_cmp_ps::<_CMP_GT_OQ>(gmin, zero);
-            let gs = _mm256_blendv_ps(_mm256_or_ps(gg, sign), gg, precise);
-            _mm256_storeu_ps(out.d.as_mut_ptr().add(n - off), d);
-            _mm256_storeu_ps(out.g.as_mut_ptr().add(n - off), gs);
-            // the normal only where a lane may be in contact
-            let cand = _mm256_cmp_ps::<_CMP_LE_OQ>(d, near);
-            if _mm256_movemask_ps(cand) != 0 {
-                let rth = lerp((h00, h01, h10, h11));
-                let rz = lerp((z00, z01, z10, z11));
-                // e − (r_θ/r)·e_θ − r_z·ẑ, e_θ = (e_y, −e_x)
-                let inv = _mm256_div_ps(one, rho);
-                let (e0, e1) = (_mm256_mul_ps(ex, inv), _mm256_mul_ps(ey, inv));
-                let nx = _mm256_fnmadd_ps(rth, e1, e0);
-                let ny = _mm256_fmadd_ps(rth, e0, e1);
-                let nzz = _mm256_sub_ps(zero, rz);
-                let l2 = _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
-                let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
-                _mm256_storeu_ps(out.nx.as_mut_ptr().add(n - off), _mm256_mul_ps(nx, l));
-                _mm256_storeu_ps(out.ny.as_mut_ptr().add(n - off), _mm256_mul_ps(ny, l));
-                _mm256_storeu_ps(out.nz.as_mut_ptr().add(n - off), _mm256_mul_ps(nzz, l));
+                    _mm256_and_ps(
+                        _mm256_cmp_ps::<_CMP_GE_OQ>(fj, zero),
+                        _mm256_cmp_ps::<_CMP_LT_OQ>(fj, jmax),
+                    ),
+                );
+                // clamp so every load stays in bounds (max/min return the second operand
+                // for NaN input, i.e. a finite bound)
+                let fic = _mm256_min_ps(_mm256_max_ps(fi, zero), icap);
+                let fjc = _mm256_min_ps(_mm256_max_ps(fj, zero), jcap);
+                let ii = _mm256_cvttps_epi32(fic);
+                let jj = _mm256_cvttps_epi32(fjc);
+                let a = _mm256_sub_ps(fi, _mm256_cvtepi32_ps(ii));
+                let b = _mm256_sub_ps(fj, _mm256_cvtepi32_ps(jj));
+                let idx = _mm256_slli_epi32::<2>(_mm256_add_epi32(_mm256_mullo_epi32(ii, nzv), jj));
+                _mm256_storeu_si256(at.as_mut_ptr().add(8 * k).cast(), idx);
+                *c = [a, b, rho, ex, ey, ok];
             }
-            n += 8;
+            for (k, &[a, b, rho, ex, ey, ok]) in cell.iter().enumerate().take(blocks) {
+                let m = n + 8 * k;
+                let at = &at[8 * k..8 * k + 8];
+                // The two corners (i, j) and (i, j + 1) of a lane's cell are adjacent
+                // records, 8 consecutive f32 (r, g, r_θ/r, r_z twice): one unaligned
+                // 256-bit load per lane and row, then an 8×8 transpose gives every field
+                // of both corners for all 8 lanes. The same values as 16 gathers of
+                // single fields, without them (a gather is microcoded on the x86 cores
+                // this runs on). Row i + 1 starts 4·nz further.
+                let [r00, g00, h00, z00, r01, g01, h01, z01] =
+                    transpose(core::array::from_fn(|l| {
+                        _mm256_loadu_ps(base.add(at[l] as usize))
+                    }));
+                let [r10, g10, h10, z10, r11, g11, h11, z11] =
+                    transpose(core::array::from_fn(|l| {
+                        _mm256_loadu_ps(base.add((at[l] + 4 * k_nz) as usize))
+                    }));
+                let lerp = |(v00, v01, v10, v11): (__m256, __m256, __m256, __m256)| {
+                    let c0 = _mm256_fmadd_ps(b, _mm256_sub_ps(v01, v00), v00);
+                    let c1 = _mm256_fmadd_ps(b, _mm256_sub_ps(v11, v10), v10);
+                    _mm256_fmadd_ps(a, _mm256_sub_ps(c1, c0), c0)
+                };
+                let rr = lerp((r00, r01, r10, r11));
+                let gmin = _mm256_min_ps(_mm256_min_ps(g00, g01), _mm256_min_ps(g10, g11));
+                // g's sign bit marks coarse vertices; the depth uses |g|
+                let abs = |v: __m256| _mm256_andnot_ps(sign, v);
+                let gg = lerp((abs(g00), abs(g01), abs(g10), abs(g11)));
+                let d = _mm256_mul_ps(_mm256_sub_ps(rho, rr), gg);
+                let d = _mm256_blendv_ps(nan, d, ok);
+                // precise (all corners g > 0): +g, else −g
+                let precise = _mm256_cmp_ps::<_CMP_GT_OQ>(gmin, zero);
+                let gs = _mm256_blendv_ps(_mm256_or_ps(gg, sign), gg, precise);
+                // SAFETY: the padding guarantees m − off + 8 ≤ the outputs' lengths
+                _mm256_storeu_ps(out.d.as_mut_ptr().add(m - off), d);
+                _mm256_storeu_ps(out.g.as_mut_ptr().add(m - off), gs);
+                // the normal only where a lane may be in contact
+                let cand = _mm256_cmp_ps::<_CMP_LE_OQ>(d, near);
+                if _mm256_movemask_ps(cand) != 0 {
+                    let rth = lerp((h00, h01, h10, h11));
+                    let rz = lerp((z00, z01, z10, z11));
+                    // e − (r_θ/r)·e_θ − r_z·ẑ, e_θ = (e_y, −e_x)
+                    let inv = _mm256_div_ps(one, rho);
+                    let (e0, e1) = (_mm256_mul_ps(ex, inv), _mm256_mul_ps(ey, inv));
+                    let nx = _mm256_fnmadd_ps(rth, e1, e0);
+                    let ny = _mm256_fmadd_ps(rth, e0, e1);
+                    let nzz = _mm256_sub_ps(zero, rz);
+                    let l2 =
+                        _mm256_fmadd_ps(nzz, nzz, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nx, nx)));
+                    let l = _mm256_div_ps(one, _mm256_sqrt_ps(l2));
+                    _mm256_storeu_ps(out.nx.as_mut_ptr().add(m - off), _mm256_mul_ps(nx, l));
+                    _mm256_storeu_ps(out.ny.as_mut_ptr().add(m - off), _mm256_mul_ps(ny, l));
+                    _mm256_storeu_ps(out.nz.as_mut_ptr().add(m - off), _mm256_mul_ps(nzz, l));
+                }
+            }
+            n += 8 * blocks;
         }
     }
 }
