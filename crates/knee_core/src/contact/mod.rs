@@ -1462,6 +1462,11 @@ impl ContactModel {
                 } = out;
                 self.kernel
                     .depths(maps, &self.grid, nodes, soa, part.clone(), state, depth);
+                // every list is medial first: a node's condyle from its place in the
+                // list, without loading the node
+                let split = nodes
+                    .partition_point(|&i| self.grid.nodes[i as usize].condyle == Condyle::Medial);
+                let first = part.start;
                 for (o, &i) in nodes[part].iter().enumerate() {
                     let d32 = depth.d[o];
                     if d32.is_nan() {
@@ -1533,8 +1538,12 @@ impl ContactModel {
                     // near or in contact: the kernel's depth where it is precise and its
                     // first-order error bound ½·κ·D²·tan²β is negligible, else the
                     // refined map depth, else the exact one
-                    let node = &self.grid.nodes[i as usize];
-                    let map = maps.maps[node.condyle.index()].as_ref();
+                    let condyle = if first + o < split {
+                        Condyle::Medial
+                    } else {
+                        Condyle::Lateral
+                    };
+                    let map = maps.maps[condyle.index()].as_ref();
                     let g = depth.g[o] as f64;
                     if let Some(m) = map {
                         if g > 0.0 && m.first_order_error(d, g) < heightmap::REFINE_BELOW {
@@ -1547,7 +1556,7 @@ impl ContactModel {
                             continue;
                         }
                     }
-                    let p = state.to_femur(&node.position);
+                    let p = state.to_femur(&self.grid.nodes[i as usize].position);
                     match map.and_then(|m| m.query(&p)) {
                         Some((d, n)) => record(i, d, hits, Some(n)),
                         None => {
