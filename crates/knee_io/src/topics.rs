@@ -73,9 +73,13 @@ pub const QOS: Qos = Qos::ros_default();
 /// QoS of `/knee/wear_map` and `/knee/surfaces` (transient-local keep-last 1, so late
 /// joiners get the last map).
 pub const QOS_LATCHED: Qos = Qos::ros_default().transient_local().keep_last(1);
-/// QoS of `/clock` as the node offers it: reliable keep-last 1 (matches reliable and
-/// best-effort readers; the node subscribes best-effort, as rclcpp's `ClockQoS`).
-pub const QOS_CLOCK: Qos = Qos::ros_default().keep_last(1);
+/// QoS of `/clock` as the node and `knee_sim replay --clock` offer it: reliable
+/// keep-last 100 (matches reliable and best-effort readers; the node subscribes
+/// best-effort, as rclcpp's `ClockQoS`). The depth only matters to the writer itself:
+/// with 1, a tick written while the previous one still waited to be sent (a busy
+/// host) replaced it, and a headerless sample written between the two took the tick
+/// before, a tick early.
+pub const QOS_CLOCK: Qos = Qos::ros_default().keep_last(100);
 /// QoS of `/tf`: tf2_ros's broadcaster profile, reliable volatile keep-last 100.
 pub const QOS_TF: Qos = Qos::ros_default().keep_last(100);
 

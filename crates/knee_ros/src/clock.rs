@@ -13,6 +13,9 @@
 //! it was *published* ([`NodeClock::sim_ns_at_source`]) rather than when it was
 //! received: a replayed bag writes `/clock` t and then the samples of t, but a
 //! subscriber may take them in either order, or take the samples after the next tick.
+//! A sample written after the newest tick taken is held by the input side until a tick
+//! written after it is taken ([`NodeClock::at_source`], [`AtSource::Pending`]): a tick
+//! written in between may still be on its way.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
@@ -27,6 +30,25 @@ const MAX_TICK_NS: i64 = 50_000_000;
 
 /// `/clock` messages remembered with their source timestamps (2.5 s at 100 Hz).
 pub const CLOCK_HISTORY: usize = 256;
+
+/// What [`NodeClock::at_source`] knows of a sample's `/clock` time.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum AtSource {
+    /// The `/clock` value [ns] that stood when the sample was written.
+    Clock(i64),
+    /// Written after the newest `/clock` taken and within [`MAX_TICK_NS`] of it: a tick
+    /// written in between may still be on its way, so wait for a later `/clock` (or
+    /// give up after [`PENDING_TIMEOUT`] and take [`NodeClock::sim_ns_at_source`]).
+    Pending,
+    /// Not mapped: a wall clock, no `/clock` remembered yet, written before every
+    /// remembered tick, or further after the newest than a tick (another host's
+    /// clock); the caller uses the reception time.
+    Unmapped,
+}
+
+/// How long a [`AtSource::Pending`] sample waits for the `/clock` after it [wall
+/// time] before it takes the newest one: two of the longest ticks.
+pub const PENDING_TIMEOUT: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Wall clock or `/clock`.
 #[derive(Debug)]
@@ -94,6 +116,15 @@ impl NodeClock {
     /// `source_ns` (the publisher's wall clock, when it sent one): as
     /// [`NodeClock::on_clock`], and remembered for [`NodeClock::sim_ns_at_source`].
     pub fn on_clock_from(&self, ns: i64, source_ns: Option<i64>) {
+        self.remember(ns, source_ns);
+        self.on_clock(ns);
+    }
+
+    /// Remember a `/clock` message (time `ns`, written at `source_ns`) for
+    /// [`NodeClock::at_source`] without moving the clock yet ([`NodeClock::on_clock`]
+    /// does): the samples it resolves can then be delivered before the clock passes
+    /// them. Ignored by a wall clock.
+    pub fn remember(&self, ns: i64, source_ns: Option<i64>) {
         if !self.sim {
             return;
         }
@@ -104,7 +135,35 @@ impl NodeClock {
                 h.pop_front();
             }
         }
-        self.on_clock(ns);
+    }
+
+    /// How a sample without a header, written at DDS source timestamp `source_ns`,
+    /// maps to `/clock` now ([`AtSource`]).
+    ///
+    /// The `/clock` messages of one writer arrive in the order written (one reliable
+    /// or best-effort DDS writer), but not in order with another writer's samples. So a
+    /// sample written at or before the newest `/clock` taken maps exactly (every tick
+    /// written before it has been taken), whereas one written after it may have a
+    /// tick still on its way that was written between the two ([`AtSource::Pending`])
+    /// — it is known once a `/clock` written after the sample is taken.
+    pub fn at_source(&self, source_ns: i64) -> AtSource {
+        if !self.sim {
+            return AtSource::Unmapped;
+        }
+        let h = self.history.lock().unwrap_or_else(|e| e.into_inner());
+        let (Some(first), Some(last)) = (h.front(), h.back()) else {
+            return AtSource::Unmapped;
+        };
+        if source_ns < first.0 || source_ns > last.0 + MAX_TICK_NS {
+            AtSource::Unmapped
+        } else if source_ns > last.0 {
+            AtSource::Pending
+        } else {
+            h.iter()
+                .rev()
+                .find(|(s, _)| *s <= source_ns)
+                .map_or(AtSource::Unmapped, |&(_, v)| AtSource::Clock(v))
+        }
     }
 
     /// The `/clock` value [ns] that stood when a message was written at source
@@ -205,5 +264,37 @@ mod tests {
         assert_eq!(c.sim_ns_at_source(5_031_000_000), Some(0));
         assert_eq!(c.sim_ns_at_source(5_021_000_000), Some(20_000_000));
         assert_eq!(NodeClock::wall().sim_ns_at_source(5_011_000_000), None);
+    }
+
+    #[test]
+    fn a_sample_written_after_the_newest_clock_waits_for_the_next_one() {
+        let c = NodeClock::sim();
+        assert_eq!(c.at_source(5_000_000_000), AtSource::Unmapped);
+        // ticks t = 0 and 10 ms written at wall 5.000 and 5.010 s; the tick of 20 ms,
+        // written at 5.020 s, is still on its way
+        for k in 0..2i64 {
+            c.on_clock_from(k * 10_000_000, Some(5_000_000_000 + k * 10_000_000));
+        }
+        // written before the newest tick: known exactly
+        assert_eq!(c.at_source(5_009_000_000), AtSource::Clock(0));
+        assert_eq!(c.at_source(5_010_000_000), AtSource::Clock(10_000_000));
+        // written after it (within a tick): the 20 ms tick may have come before it
+        assert_eq!(c.at_source(5_020_500_000), AtSource::Pending);
+        assert_eq!(c.at_source(5_011_000_000), AtSource::Pending);
+        // remembered, not yet on the clock: the samples resolve before the clock moves
+        c.remember(20_000_000, Some(5_020_000_000));
+        assert_eq!(c.now_ns(), Some(10_000_000));
+        assert_eq!(c.at_source(5_011_000_000), AtSource::Clock(10_000_000));
+        // the one written after the 20 ms tick waits for the next
+        assert_eq!(c.at_source(5_020_500_000), AtSource::Pending);
+        c.remember(30_000_000, Some(5_030_000_000));
+        assert_eq!(c.at_source(5_020_500_000), AtSource::Clock(20_000_000));
+        // far after the newest, or before every tick: another clock, not mapped
+        assert_eq!(c.at_source(5_100_000_000), AtSource::Unmapped);
+        assert_eq!(c.at_source(4_000_000_000), AtSource::Unmapped);
+        assert_eq!(
+            NodeClock::wall().at_source(5_011_000_000),
+            AtSource::Unmapped
+        );
     }
 }

@@ -58,13 +58,23 @@ pub fn latched() -> QosProfile {
     profile(topics::QOS_LATCHED)
 }
 
-/// `/clock` subscription, as rclcpp's `ClockQoS`: best-effort, keep-last 1 (matches
-/// reliable and best-effort publishers alike).
+/// `/clock` subscription: best-effort as rclcpp's `ClockQoS` (matches reliable and
+/// best-effort publishers alike), but keep-last [`CLOCK_DEPTH`] instead of its 1.
+///
+/// The depth is the reader's own (no QoS match depends on it). The node takes every
+/// tick, in order, and its clock ends on the newest as with a depth of 1; what the
+/// depth adds is that a tick is not overwritten by the next one before the node takes
+/// it (a busy host), for a headerless sample written between the two takes its time
+/// from the tick before it ([`crate::clock::NodeClock::at_source`]): with a depth of 1
+/// such a sample, its tick lost, took the tick before that, a tick early.
 pub fn clock_subscription() -> QosProfile {
     QosProfile::subscription_default()
         .reliability(Reliability::BestEffort)
-        .history(History::KeepLast { depth: 1 })
+        .history(History::KeepLast { depth: CLOCK_DEPTH })
 }
+
+/// History depth of the node's `/clock` reader: 1 s of 100 Hz ticks.
+pub const CLOCK_DEPTH: usize = 100;
 
 /// `/clock` publisher: [`topics::QOS_CLOCK`].
 pub fn clock_publisher() -> QosProfile {

@@ -2,10 +2,11 @@
 //! one) and `/clock` from their subscriptions (or from the gait feeder), validated,
 //! stamped and pushed into the input buffer the physics reads; recorded as received.
 
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use futures::{FutureExt, StreamExt};
 use knee_io::msgs::builtin_interfaces::Time;
@@ -20,7 +21,7 @@ use ros2_client::Subscription;
 
 use super::log::Logger;
 use super::recording::Recording;
-use crate::clock::NodeClock;
+use crate::clock::{AtSource, NodeClock, PENDING_TIMEOUT};
 use crate::gait_feed::GaitFeed;
 use crate::input::{Cleared, InputBuffer, Rejection, Which};
 
@@ -279,44 +280,78 @@ pub(crate) fn gait_feeder(side: InputSide, feed: GaitFeed, stop: Arc<AtomicBool>
 pub(crate) type Flex = Subscription<Float64>;
 pub(crate) type Load = Subscription<WrenchStamped>;
 
-/// The sample time of a `Float64` input (no header), and its reception time (both
-/// `None` before the first `/clock`): on a wall clock the writer's source timestamp.
-///
-/// Under sim time the sample takes the `/clock` value that stood when it was written
-/// (by its source timestamp, [`NodeClock::sim_ns_at_source`]), else the one at
-/// reception.
-fn float_stamp(side: &InputSide, info: &ros2_client::MessageInfo) -> (Option<i64>, Option<i64>) {
-    let source = info
-        .source_timestamp()
-        .map(|t| t.to_nanos())
-        .filter(|&s| s > 0);
-    let received = side.clock.now_ns();
-    let ns = match (side.clock.is_sim(), source) {
-        (false, Some(s)) => Some(s),
-        (true, Some(s)) => side.clock.sim_ns_at_source(s).or(received),
-        _ => received,
-    };
-    (ns, received)
+/// A headerless sample written after the newest `/clock` taken
+/// ([`AtSource::Pending`]): held until the `/clock` written after it is taken, or for
+/// [`PENDING_TIMEOUT`].
+struct Held {
+    which: Which,
+    msg: Float64,
+    /// DDS source timestamp [ns].
+    source: i64,
+    /// The node's clock when it arrived [ns] (its recorded log time).
+    received: Option<i64>,
+    arrived: Instant,
 }
 
-/// A `Float64` input message as it came off its subscription.
+/// Stamp and push a `Float64` input: its sample time `ns` and reception time `rx`
+/// (both `None` before the first `/clock`).
+fn deliver(side: &InputSide, which: Which, msg: &Float64, ns: Option<i64>, rx: Option<i64>) {
+    match (ns, rx) {
+        (Some(ns), Some(rx)) => side.scalar(which, msg, ns, rx),
+        _ => side.log.limited(
+            LogLevel::Warn,
+            "noclock",
+            &format!(
+                "{}: sample before the first /clock: dropped",
+                side.topic(which)
+            ),
+        ),
+    }
+}
+
+/// A `Float64` input message as it came off its subscription: stamped at once, or
+/// held in `held`.
+///
+/// Its sample time: on a wall clock the writer's source timestamp; under sim time the
+/// `/clock` value that stood when it was written (by its source timestamp,
+/// [`NodeClock::at_source`]), held while a tick written before it may still be on its
+/// way, else (no source timestamp, another host's clock) the one at reception.
 fn on_float(
     side: &InputSide,
     which: Which,
     m: Result<(Float64, ros2_client::MessageInfo), impl std::fmt::Debug>,
+    held: &mut VecDeque<Held>,
 ) {
     match m {
-        Ok((msg, info)) => match float_stamp(side, &info) {
-            (Some(ns), Some(rx)) => side.scalar(which, &msg, ns, rx),
-            _ => side.log.limited(
-                LogLevel::Warn,
-                "noclock",
-                &format!(
-                    "{}: sample before the first /clock: dropped",
-                    side.topic(which)
-                ),
-            ),
-        },
+        Ok((msg, info)) => {
+            let source = info
+                .source_timestamp()
+                .map(|t| t.to_nanos())
+                .filter(|&s| s > 0);
+            let received = side.clock.now_ns();
+            let ns = match (side.clock.is_sim(), source) {
+                (false, Some(s)) => Some(s),
+                (true, Some(s)) => match side.clock.at_source(s) {
+                    // behind a held sample of its own input, it waits too (in order)
+                    _ if held.iter().any(|h| h.which == which) => None,
+                    AtSource::Pending => None,
+                    AtSource::Clock(v) => Some(v),
+                    AtSource::Unmapped => received,
+                },
+                _ => received,
+            };
+            match (ns, source) {
+                (None, Some(source)) if side.clock.is_sim() && received.is_some() => held
+                    .push_back(Held {
+                        which,
+                        msg,
+                        source,
+                        received,
+                        arrived: Instant::now(),
+                    }),
+                _ => deliver(side, which, &msg, ns, received),
+            }
+        }
         Err(e) => {
             side.inputs.lock().reject(Rejection::Undecodable);
             side.log.limited(
@@ -327,6 +362,34 @@ fn on_float(
                     side.topic(which)
                 ),
             );
+        }
+    }
+}
+
+/// Deliver the held samples whose `/clock` is now known, in their order, and (with
+/// `timeout`) those held longer than it, with the newest `/clock` taken.
+fn release(side: &InputSide, held: &mut VecDeque<Held>, timeout: Option<Duration>) {
+    let mut i = 0;
+    while i < held.len() {
+        let h = &held[i];
+        let ns = match side.clock.at_source(h.source) {
+            AtSource::Clock(v) => Some(v),
+            AtSource::Unmapped => h.received,
+            AtSource::Pending if timeout.is_some_and(|d| h.arrived.elapsed() >= d) => {
+                side.clock.sim_ns_at_source(h.source).or(h.received)
+            }
+            AtSource::Pending => {
+                i += 1;
+                continue;
+            }
+        };
+        // an earlier sample of the same input still waits: keep the order
+        if held.iter().take(i).any(|e| e.which == h.which) {
+            i += 1;
+            continue;
+        }
+        if let Some(h) = held.remove(i) {
+            deliver(side, h.which, &h.msg, ns, h.received);
         }
     }
 }
@@ -379,6 +442,24 @@ pub(crate) fn subscription_thread(
             None => futures::stream::pending().boxed_local().fuse(),
         };
         let mut stop = stop.fuse();
+        // under sim time: a wake every 20 ms, for the held samples' timeout
+        let mut wake_s = if clock.is_some() {
+            let (tx, rx) = futures::channel::mpsc::unbounded::<()>();
+            let spawned = thread::Builder::new()
+                .name("knee_sim-held-inputs".into())
+                .spawn(move || {
+                    while tx.unbounded_send(()).is_ok() {
+                        thread::sleep(Duration::from_millis(20));
+                    }
+                });
+            match spawned {
+                Ok(_) => rx.boxed_local().fuse(),
+                Err(_) => futures::stream::pending().boxed_local().fuse(),
+            }
+        } else {
+            futures::stream::pending().boxed_local().fuse()
+        };
+        let mut held: VecDeque<Held> = VecDeque::new();
         loop {
             // biased, /clock first: a tick and the samples written after it, taken
             // in one wake, are handled in that order
@@ -386,14 +467,18 @@ pub(crate) fn subscription_thread(
                 m = clock_s.select_next_some() => match m {
                     Ok((c, info)) => {
                         let source = info.source_timestamp().map(|t| t.to_nanos());
-                        side.clock.on_clock_from(c.clock.as_nanos(), source);
+                        // the held samples written before this tick are known now:
+                        // pushed before the clock passes them
+                        side.clock.remember(c.clock.as_nanos(), source);
+                        release(&side, &mut held, None);
+                        side.clock.on_clock(c.clock.as_nanos());
                         side.inputs.cv.notify_all();
                     }
                     Err(e) => side.log.limited(LogLevel::Warn, "clockread", &format!("/clock read error: {e:?}")),
                 },
-                m = flex_s.select_next_some() => on_float(&side, Which::Flexion, m),
-                m = ap_s.select_next_some() => on_float(&side, Which::Ap, m),
-                m = ie_s.select_next_some() => on_float(&side, Which::Ie, m),
+                m = flex_s.select_next_some() => on_float(&side, Which::Flexion, m, &mut held),
+                m = ap_s.select_next_some() => on_float(&side, Which::Ap, m, &mut held),
+                m = ie_s.select_next_some() => on_float(&side, Which::Ie, m, &mut held),
                 m = load_s.select_next_some() => match m {
                     Ok((msg, info)) => {
                         let ns = side.clock.now_ns().unwrap_or(0);
@@ -405,6 +490,12 @@ pub(crate) fn subscription_thread(
                         side.log.limited(LogLevel::Warn, "loadread", &format!("load dropped, its payload does not decode: {e:?}"));
                     }
                 },
+                _ = wake_s.select_next_some() => {
+                    if !held.is_empty() {
+                        release(&side, &mut held, Some(PENDING_TIMEOUT));
+                        side.inputs.cv.notify_all();
+                    }
+                }
                 _ = stop => break,
             }
         }
