@@ -276,7 +276,7 @@ fn ros_node(
     let mut node = context
         .new_node(node_name, opts)
         .map_err(|e| NodeError::Dds(format!("node: {e}")))?;
-    let services = ParamServices::new(&mut node, live)?;
+    let services = ParamServices::new(&mut node, context.domain_participant(), live)?;
     Ok((node, services, prx))
 }
 

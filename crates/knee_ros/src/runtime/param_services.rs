@@ -14,16 +14,22 @@
 //! Every accepted change is also set in ros2-client's own store, which publishes it on
 //! `/parameter_events`. The services are polled by the node's main thread every few
 //! milliseconds; they never touch the physics thread, which receives changes typed.
+//! A reply waits until the node has discovered the requesting client's reply reader
+//! (at most 5 s), since a volatile reply written before that is lost ([`Service`]).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::cell::{OnceCell, RefCell};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use knee_io::params::describe::{self, Bound};
+use ros2_client::dds::rustdds::{DomainParticipant, GUID};
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::{
     qos::{Durability, History, Reliability},
-    Message, Name, Node, ParameterValue, QosProfile, Server, ServiceMapping, ServiceTypeName,
+    Message, Name, Node, ParameterValue, QosProfile, RmwRequestId, Server, ServiceMapping,
+    ServiceTypeName,
 };
 
 use super::live_params::{runtime_settable, LiveParams};
@@ -44,37 +50,152 @@ fn service_qos() -> QosProfile {
 pub(crate) struct ParamServices {
     live: Arc<LiveParams>,
     descriptions: BTreeMap<String, String>,
-    list: Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
-    get: Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
-    types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
-    set: Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
-    set_atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
-    describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+    /// Where the clients' reply readers are discovered ([`Service::answer`]).
+    dp: DomainParticipant,
+    list: Service<rcl::ListParametersRequest, rcl::ListParametersResponse>,
+    get: Service<rcl::GetParametersRequest, rcl::GetParametersResponse>,
+    types: Service<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
+    set: Service<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+    set_atomic: Service<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    describe: Service<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+}
+
+/// A reply is held at most this long for the client's reply reader to be discovered
+/// ([`Service::answer`]), then sent anyway.
+const REPLY_HOLD_MAX: Duration = Duration::from_secs(5);
+
+/// After a held reply's reader is discovered, the reply waits this long more: the
+/// reply writer matches the reader on the DDS event loop, a moment after discovery.
+const REPLY_MATCH_SETTLE: Duration = Duration::from_millis(20);
+
+/// A reply waiting for its client's reply reader.
+struct HeldReply<Resp> {
+    id: RmwRequestId,
+    resp: Resp,
+    since: Instant,
+    /// When its reader was first seen discovered.
+    seen: Option<Instant>,
+}
+
+/// One service: its server, the DDS name of its reply topic, and the replies held until
+/// the requesting client's reply reader is discovered.
+///
+/// Service replies are volatile: a reply written before the node's DDS stack has
+/// discovered the client's reply reader is never delivered to it (rustdds marks the
+/// samples written before a volatile reader matched as a GAP for it). A fresh client
+/// that finds the services and calls them at once (`ros2 param get`, a new rclpy tool)
+/// can get its request there first; it then waited for its own timeout with no reply.
+/// rmw_fastrtps's servers wait for the client's reply reader in the same way.
+struct Service<Req: Message, Resp: Message> {
+    server: Server<Req, Resp>,
+    reply_topic: String,
+    held: RefCell<VecDeque<HeldReply<Resp>>>,
+}
+
+/// The reply readers the participant has discovered, `(topic, participant)`, read once
+/// per poll when needed.
+struct Readers<'a> {
+    dp: &'a DomainParticipant,
+    cache: OnceCell<Vec<(String, GUID)>>,
+}
+
+impl Readers<'_> {
+    /// True when a reader of `topic` in the participant that wrote request `id` is known.
+    fn known(&self, topic: &str, id: &RmwRequestId) -> bool {
+        let prefix = GUID::from(id.writer_gid).prefix;
+        self.cache
+            .get_or_init(|| {
+                self.dp
+                    .discovered_readers()
+                    .into_iter()
+                    .filter(|r| r.subscription_topic_data.topic_name.starts_with("rr/"))
+                    .map(|r| {
+                        (
+                            r.subscription_topic_data.topic_name,
+                            r.reader_proxy.remote_reader_guid,
+                        )
+                    })
+                    .collect()
+            })
+            .iter()
+            .any(|(t, g)| t == topic && g.prefix == prefix)
+    }
+}
+
+impl<Req: Message + Clone + 'static, Resp: Message + 'static> Service<Req, Resp> {
+    /// Send the held replies that may go now, then answer every new request with
+    /// `answer`: at once when the client's reply reader is known, else held (for at
+    /// most [`REPLY_HOLD_MAX`]). Returns the number of new requests.
+    fn answer(&self, readers: &Readers, mut answer: impl FnMut(Req) -> Resp) -> usize {
+        let mut held = self.held.borrow_mut();
+        let mut keep = VecDeque::new();
+        while let Some(mut h) = held.pop_front() {
+            if h.seen.is_none() && readers.known(&self.reply_topic, &h.id) {
+                h.seen = Some(Instant::now());
+            }
+            let settled = h.seen.is_some_and(|t| t.elapsed() >= REPLY_MATCH_SETTLE);
+            if settled || h.since.elapsed() >= REPLY_HOLD_MAX {
+                let _ = self.server.send_response(h.id, h.resp);
+            } else {
+                keep.push_back(h);
+            }
+        }
+        *held = keep;
+        let mut n = 0;
+        while let Ok(Some((id, req))) = self.server.receive_request() {
+            let resp = answer(req);
+            if held.is_empty() && readers.known(&self.reply_topic, &id) {
+                let _ = self.server.send_response(id, resp);
+            } else {
+                held.push_back(HeldReply {
+                    id,
+                    resp,
+                    since: Instant::now(),
+                    seen: None,
+                });
+            }
+            n += 1;
+        }
+        n
+    }
 }
 
 fn server<Req: Message + Clone + 'static, Resp: Message + 'static>(
     node: &mut Node,
     service: &str,
     type_name: &str,
-) -> Result<Server<Req, Resp>, NodeError> {
-    let name = Name::new(&node.fully_qualified_name(), service)
+) -> Result<Service<Req, Resp>, NodeError> {
+    let fqn = node.fully_qualified_name();
+    let name = Name::new(&fqn, service)
         .map_err(|e| NodeError::Config(format!("service {service}: {e}")))?;
-    node.create_server(
-        ServiceMapping::Enhanced,
-        &name,
-        &ServiceTypeName::new("rcl_interfaces", type_name),
-        service_qos(),
-        service_qos(),
-    )
-    .map_err(|e| NodeError::Dds(format!("service {service}: {e:?}")))
+    let server = node
+        .create_server(
+            ServiceMapping::Enhanced,
+            &name,
+            &ServiceTypeName::new("rcl_interfaces", type_name),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(|e| NodeError::Dds(format!("service {service}: {e:?}")))?;
+    Ok(Service {
+        server,
+        // ROS 2's DDS name of a service's reply topic, as ros2-client names it
+        reply_topic: format!("rr{}/{service}Reply", fqn.trim_end_matches('/')),
+        held: RefCell::new(VecDeque::new()),
+    })
 }
 
 impl ParamServices {
-    /// Create the six services on `node`, answering from `live`.
-    pub fn new(node: &mut Node, live: Arc<LiveParams>) -> Result<ParamServices, NodeError> {
+    /// Create the six services on `node` (of participant `dp`), answering from `live`.
+    pub fn new(
+        node: &mut Node,
+        dp: DomainParticipant,
+        live: Arc<LiveParams>,
+    ) -> Result<ParamServices, NodeError> {
         Ok(ParamServices {
             live,
             descriptions: describe::descriptions(),
+            dp,
             list: server(node, "list_parameters", "ListParameters")?,
             get: server(node, "get_parameters", "GetParameters")?,
             types: server(node, "get_parameter_types", "GetParameterTypes")?,
@@ -84,64 +205,47 @@ impl ParamServices {
         })
     }
 
-    /// Answer every pending request; `node` mirrors accepted changes into ros2-client's
-    /// store, which publishes them on `/parameter_events`. Returns the number answered.
+    /// Answer every pending request, and send the replies held for their clients'
+    /// reply readers ([`Service`]); `node` mirrors accepted changes into ros2-client's
+    /// store, which publishes them on `/parameter_events`. Returns the number of
+    /// requests taken.
     pub fn poll(&self, node: &Node) -> usize {
-        let mut n = 0;
-        while let Ok(Some((id, req))) = self.list.receive_request() {
-            let _ = self.list.send_response(id, self.list_response(&req));
-            n += 1;
-        }
-        while let Ok(Some((id, req))) = self.get.receive_request() {
-            let values = self
-                .values(&req.names)
-                .into_iter()
-                .map(raw::ParameterValue::from);
-            let _ = self.get.send_response(
-                id,
-                rcl::GetParametersResponse {
-                    values: values.collect(),
-                },
-            );
-            n += 1;
-        }
-        while let Ok(Some((id, req))) = self.types.receive_request() {
-            let values = self
-                .values(&req.names)
-                .iter()
-                .map(|v| v.to_parameter_type() as u8)
-                .collect();
-            let _ = self
-                .types
-                .send_response(id, rcl::GetParameterTypesResponse { values });
-            n += 1;
-        }
-        while let Ok(Some((id, req))) = self.set.receive_request() {
+        let readers = Readers {
+            dp: &self.dp,
+            cache: OnceCell::new(),
+        };
+        let mut n = self.list.answer(&readers, |req| self.list_response(&req));
+        n += self.get.answer(&readers, |req| {
+            let values = self.values(&req.names).into_iter();
+            rcl::GetParametersResponse {
+                values: values.map(raw::ParameterValue::from).collect(),
+            }
+        });
+        n += self.types.answer(&readers, |req| {
+            let values = self.values(&req.names).into_iter();
+            rcl::GetParameterTypesResponse {
+                values: values.map(|v| v.to_parameter_type() as u8).collect(),
+            }
+        });
+        n += self.set.answer(&readers, |req| {
             // each parameter on its own, in order, as rclcpp's set_parameters
             let results = req
                 .parameter
                 .into_iter()
                 .map(|p| self.set_all(node, vec![p]))
                 .collect();
-            let _ = self
-                .set
-                .send_response(id, rcl::SetParametersResponse { results });
-            n += 1;
-        }
-        while let Ok(Some((id, req))) = self.set_atomic.receive_request() {
-            let result = self.set_all(node, req.parameter);
-            let _ = self
-                .set_atomic
-                .send_response(id, rcl::SetParametersAtomicallyResponse { result });
-            n += 1;
-        }
-        while let Ok(Some((id, req))) = self.describe.receive_request() {
-            let values = self.describe_many(&req.names);
-            let _ = self
-                .describe
-                .send_response(id, rcl::DescribeParametersResponse { values });
-            n += 1;
-        }
+            rcl::SetParametersResponse { results }
+        });
+        n += self
+            .set_atomic
+            .answer(&readers, |req| rcl::SetParametersAtomicallyResponse {
+                result: self.set_all(node, req.parameter),
+            });
+        n += self
+            .describe
+            .answer(&readers, |req| rcl::DescribeParametersResponse {
+                values: self.describe_many(&req.names),
+            });
         n
     }
 
