@@ -883,17 +883,20 @@ impl Friction {
         }
         for (n, &s) in nodes.iter().zip(speed.iter()) {
             let p = slip(n).1;
+            // out of contact (σ ≤ 0) the law is not evaluated; the third pass gives
+            // such a node no traction whatever this placeholder says
             law.push(if p <= 0.0 {
-                None
+                Eval::Stick { limit: 0.0 }
             } else {
-                Some(self.eval(s, p, ctx))
+                self.eval(s, p, ctx)
             });
         }
-        for ((n, &s), e) in nodes.iter_mut().zip(speed.iter()).zip(law.iter()) {
+        for ((n, &s), &e) in nodes.iter_mut().zip(speed.iter()).zip(law.iter()) {
             let (u, p) = slip(n);
-            let t = match e {
-                Some(e) => resolve(&u, p, s, *e, ctx),
-                None => Vector3::zeros(),
+            let t = if p <= 0.0 {
+                Vector3::zeros()
+            } else {
+                resolve(&u, p, s, e, ctx)
             };
             set(n, t);
         }
@@ -1043,8 +1046,8 @@ fn resolve(
 pub struct TractionWork {
     /// ‖u_t‖ [m/s].
     speed: Vec<f64>,
-    /// The law at each node (None where σ ≤ 0).
-    law: Vec<Option<Eval>>,
+    /// The law at each node (a placeholder where σ ≤ 0, never read there).
+    law: Vec<Eval>,
 }
 
 /// The sticking traction: −t_e bounded by `limit` [Pa]; zero when t_e is unknown.
