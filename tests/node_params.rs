@@ -64,11 +64,11 @@ impl Peer {
         // The other side's match lags this one's: give it time before the first call
         // (with this, 0 of 28 runs needed a retry; without, 2 of 18 did).
         std::thread::sleep(Duration::from_millis(300));
-        // `wait_for_service` only sees this side of discovery: the server's response
-        // writer may not have matched this fresh client's response reader yet, and a
-        // reply sent before that is lost (the node has applied the request; the log
-        // says so). The calls here are idempotent, so a lost reply is retried on the
-        // same client; a node that never answers still fails after 4 attempts.
+        // `wait_for_service` only sees this side of discovery: the server may not have
+        // discovered this fresh client's response reader yet. The node holds such a
+        // reply until it has (the test below checks it); the calls here are idempotent
+        // and retried all the same, and a node that never answers still fails after
+        // 4 attempts.
         for attempt in 1..=4 {
             match with_timeout(client.async_call_service(req.clone()), 5) {
                 Some(r) => return r.unwrap_or_else(|e| panic!("{service}: {e:?}")),
@@ -324,4 +324,103 @@ fn parameter_services_list_get_set_and_reject() {
         .map(|f| f.mu_c)
         .collect();
     assert_eq!(seen, [0.2]);
+}
+
+/// A client whose reply reader the node discovers only after its request (a fresh
+/// `ros2 param get` whose first request wins the race with its own endpoints'
+/// discovery) still gets its reply: the node holds it until that reader is known.
+/// Raw DDS endpoints (rustdds, as ros2-client maps a service) so the reply reader can
+/// be created 1.5 s after the request was taken; a reply written at once, before the
+/// reader existed, is never delivered to it (volatile), and this test then fails.
+#[test]
+fn a_reply_waits_for_the_clients_reply_reader_created_after_its_request() {
+    use ros2_client::dds::rustdds::{
+        policy, CDRDeserializerAdapter, CDRSerializerAdapter, QosPolicyBuilder, TopicKind,
+    };
+    if !netns::test_guard("a_reply_waits_for_the_clients_reply_reader_created_after_its_request") {
+        return;
+    }
+    let _node = RunningNode::start(config(64, &[]), MockPhysics::new());
+    let ctx = Context::with_options(ContextOptions::new().domain_id(64)).unwrap();
+    let dp = ctx.domain_participant();
+    // rcl's service QoS: reliable, volatile, keep-last 10
+    let qos = QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 10 })
+        .build();
+    let rq = dp
+        .create_topic(
+            "rq/knee_sim/get_parametersRequest".into(),
+            "rcl_interfaces::srv::dds_::GetParameters_Request_".into(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let rr = dp
+        .create_topic(
+            "rr/knee_sim/get_parametersReply".into(),
+            "rcl_interfaces::srv::dds_::GetParameters_Response_".into(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let publisher = dp.create_publisher(&qos).unwrap();
+    let writer = publisher
+        .create_datawriter_no_key::<GetParametersRequest, CDRSerializerAdapter<GetParametersRequest>>(
+            &rq,
+            None,
+        )
+        .unwrap();
+    let t0 = Instant::now();
+    let server_known = || {
+        dp.discovered_readers()
+            .iter()
+            .any(|r| r.subscription_topic_data.topic_name == "rq/knee_sim/get_parametersRequest")
+    };
+    while !server_known() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the node's get_parameters server was not discovered within 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // let the node discover the request writer too, so that the request is taken now
+    std::thread::sleep(Duration::from_millis(500));
+    writer
+        .write(
+            GetParametersRequest {
+                names: vec!["publish_rate".into()],
+            },
+            None,
+        )
+        .unwrap();
+    // the node takes the request within milliseconds; its reply has no reader yet
+    std::thread::sleep(Duration::from_millis(1500));
+    let subscriber = dp.create_subscriber(&qos).unwrap();
+    let mut reader = subscriber
+        .create_datareader_no_key::<GetParametersResponse, CDRDeserializerAdapter<GetParametersResponse>>(
+            &rr,
+            None,
+        )
+        .unwrap();
+    let t1 = Instant::now();
+    let reply = loop {
+        if let Ok(Some(s)) = reader.take_next_sample() {
+            break s.into_value();
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(10),
+            "no reply within 10 s of the reply reader's creation"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(reply.values.len(), 1, "{reply:?}");
+    assert_eq!(reply.values[0].double_value, 200.0, "{reply:?}");
+    eprintln!(
+        "reply {:.3} s after the reader was created",
+        t1.elapsed().as_secs_f64()
+    );
 }
