@@ -1113,3 +1113,136 @@ fn the_iso14243_3_bag_drives_the_node_and_the_femur_follows_its_prescribed_motio
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Under `use_sim_time` a `Float64` sample takes the `/clock` tick that stood when it was
+/// written, also when that tick reaches the node after the sample: each flexion sample
+/// here is written with a DDS source timestamp 1 ms after its tick's, but sent before
+/// the tick (raw rustdds writers with explicit source timestamps, as a clock
+/// publisher and a sample publisher in two processes can arrive). A node that stamped
+/// the sample on arrival, or from the newest tick it had then, gives it the tick before.
+#[test]
+fn a_headerless_sample_takes_its_tick_even_when_the_tick_arrives_after_it() {
+    use knee_io::msgs::builtin_interfaces::Time;
+    use knee_io::msgs::rosgraph_msgs::Clock;
+    use ros2_client::dds::rustdds::{
+        policy, CDRSerializerAdapter, QosPolicyBuilder, Timestamp, TopicKind,
+    };
+    if !netns::test_guard("a_headerless_sample_takes_its_tick_even_when_the_tick_arrives_after_it")
+    {
+        return;
+    }
+    const DOMAIN: u16 = 84;
+    let dir = support::scratch("node", "tick_after_sample");
+    let out = dir.join("inputs.mcap");
+    let mut node = spawn_node(
+        &DOMAIN.to_string(),
+        &[
+            "--record",
+            out.to_str().unwrap(),
+            "--duration",
+            "0.4",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "contact.mesh_size:=0.002",
+        ],
+    );
+    let lines = stderr_lines(&mut node);
+    let log = lines_until(&lines, "parameters declared", Duration::from_secs(120));
+    let ctx =
+        ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(DOMAIN))
+            .unwrap();
+    let dp = ctx.domain_participant();
+    let qos = QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
+        })
+        .history(policy::History::KeepLast { depth: 100 })
+        .build();
+    let topic = |name: &str, ty: &str| {
+        dp.create_topic(name.into(), ty.into(), &qos, TopicKind::NoKey)
+            .unwrap()
+    };
+    let clock_t = topic("rt/clock", "rosgraph_msgs::msg::dds_::Clock_");
+    let flex_t = topic("rt/knee/flexion_angle", "std_msgs::msg::dds_::Float64_");
+    let publisher = dp.create_publisher(&qos).unwrap();
+    let clock = publisher
+        .create_datawriter_no_key::<Clock, CDRSerializerAdapter<Clock>>(&clock_t, None)
+        .unwrap();
+    let flexion = publisher
+        .create_datawriter_no_key::<Float64, CDRSerializerAdapter<Float64>>(&flex_t, None)
+        .unwrap();
+    let known = |t: &str| {
+        dp.discovered_readers()
+            .iter()
+            .any(|r| r.subscription_topic_data.topic_name == t)
+    };
+    let t0 = Instant::now();
+    while !(known("rt/clock") && known("rt/knee/flexion_angle")) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "node's readers not found\n{}",
+            log.join("\n")
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let tick = |k: u64| 1_000_000_000 + k * 10_000_000;
+    let ms = ros2_client::dds::rustdds::Duration::from_millis(1);
+    clock
+        .write(
+            Clock {
+                clock: Time::from_nanos(tick(0) as i64),
+            },
+            Some(Timestamp::now()),
+        )
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(20));
+    let value = |k: u64| 0.1 + 0.001 * k as f64;
+    for k in 1..60u64 {
+        let base = Timestamp::now();
+        // the sample, written 1 ms after its tick by the source timestamps, is sent
+        // first; the tick follows
+        flexion
+            .write(Float64 { data: value(k) }, Some(base))
+            .unwrap();
+        // long enough for the node to take the sample before the tick arrives
+        std::thread::sleep(Duration::from_millis(3));
+        clock
+            .write(
+                Clock {
+                    clock: Time::from_nanos(tick(k) as i64),
+                },
+                Some(base - ms),
+            )
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(7));
+    }
+    let (ok, log) = finish(node, lines, Duration::from_secs(60));
+    assert!(ok, "knee_sim node failed:\n{log}");
+    let got: Vec<(u64, f64)> = messages(&out)
+        .iter()
+        .filter(|m| m.topic() == "/knee/flexion_angle")
+        .map(|m| (m.publish_time, m.decode::<Float64>().unwrap().data))
+        .collect();
+    assert!(
+        got.len() > 30,
+        "{} flexion samples recorded\n{log}",
+        got.len()
+    );
+    let off: Vec<(u64, f64)> = got
+        .iter()
+        .copied()
+        .filter(|&(t, v)| {
+            let k = ((v - 0.1) / 0.001).round() as u64;
+            t != tick(k)
+        })
+        .collect();
+    assert!(
+        off.is_empty(),
+        "{} of {} samples not stamped with their tick (stamp, value): {off:?}",
+        off.len(),
+        got.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
