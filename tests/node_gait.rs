@@ -1131,7 +1131,7 @@ fn a_headerless_sample_takes_its_tick_even_when_the_tick_arrives_after_it() {
     {
         return;
     }
-    const DOMAIN: u16 = 84;
+    const DOMAIN: u16 = 85;
     let dir = support::scratch("node", "tick_after_sample");
     let out = dir.join("inputs.mcap");
     let mut node = spawn_node(

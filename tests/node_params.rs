@@ -340,8 +340,8 @@ fn a_reply_waits_for_the_clients_reply_reader_created_after_its_request() {
     if !netns::test_guard("a_reply_waits_for_the_clients_reply_reader_created_after_its_request") {
         return;
     }
-    let _node = RunningNode::start(config(64, &[]), MockPhysics::new());
-    let ctx = Context::with_options(ContextOptions::new().domain_id(64)).unwrap();
+    let _node = RunningNode::start(config(86, &[]), MockPhysics::new());
+    let ctx = Context::with_options(ContextOptions::new().domain_id(86)).unwrap();
     let dp = ctx.domain_participant();
     // rcl's service QoS: reliable, volatile, keep-last 10
     let qos = QosPolicyBuilder::new()
