@@ -167,25 +167,19 @@ impl NodeClock {
     }
 
     /// The `/clock` value [ns] that stood when a message was written at source
-    /// timestamp `source_ns`: that of the latest remembered `/clock` written at or
-    /// before it. `None` on a wall clock, or when `source_ns` is older than every
-    /// remembered `/clock` or newer than the newest (that `/clock` has not been taken
-    /// yet, or the writer's wall clock is not the clock publisher's): the caller then
-    /// uses the reception time.
+    /// timestamp `source_ns`, as far as is known now: [`NodeClock::at_source`]'s, and
+    /// for a [`AtSource::Pending`] sample the newest tick taken (what a sample held
+    /// past [`PENDING_TIMEOUT`] takes). `None` when unmapped: the caller then uses the
+    /// reception time.
     pub fn sim_ns_at_source(&self, source_ns: i64) -> Option<i64> {
-        if !self.sim {
-            return None;
+        match self.at_source(source_ns) {
+            AtSource::Clock(v) => Some(v),
+            AtSource::Pending => {
+                let h = self.history.lock().unwrap_or_else(|e| e.into_inner());
+                h.back().map(|&(_, v)| v)
+            }
+            AtSource::Unmapped => None,
         }
-        let h = self.history.lock().unwrap_or_else(|e| e.into_inner());
-        let (first, last) = (h.front()?, h.back()?);
-        if source_ns < first.0 || source_ns > last.0 + MAX_TICK_NS {
-            return None;
-        }
-        // arrival order is source order for one publisher; search from the newest
-        h.iter()
-            .rev()
-            .find(|(s, _)| *s <= source_ns)
-            .map(|&(_, v)| v)
     }
 
     /// True once after `/clock` went backwards.

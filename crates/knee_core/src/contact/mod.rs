@@ -1464,8 +1464,12 @@ impl ContactModel {
                     .depths(maps, &self.grid, nodes, soa, part.clone(), state, depth);
                 // every list is medial first: a node's condyle from its place in the
                 // list, without loading the node
-                let split = nodes
-                    .partition_point(|&i| self.grid.nodes[i as usize].condyle == Condyle::Medial);
+                let medial = |&i: &u32| self.grid.nodes[i as usize].condyle == Condyle::Medial;
+                let split = nodes.partition_point(medial);
+                debug_assert!(
+                    !nodes[split..].iter().any(medial),
+                    "a list not medial first"
+                );
                 let first = part.start;
                 for (o, &i) in nodes[part].iter().enumerate() {
                     let d32 = depth.d[o];

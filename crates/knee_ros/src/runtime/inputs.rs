@@ -331,26 +331,27 @@ fn on_float(
             let received = side.clock.now_ns();
             let ns = match (side.clock.is_sim(), source) {
                 (false, Some(s)) => Some(s),
-                (true, Some(s)) => match side.clock.at_source(s) {
-                    // behind a held sample of its own input, it waits too (in order)
-                    _ if held.iter().any(|h| h.which == which) => None,
-                    AtSource::Pending => None,
-                    AtSource::Clock(v) => Some(v),
-                    AtSource::Unmapped => received,
-                },
+                (true, Some(s)) => {
+                    let at = side.clock.at_source(s);
+                    // behind a held sample of its own input it waits too (in order)
+                    if at == AtSource::Pending || held.iter().any(|h| h.which == which) {
+                        held.push_back(Held {
+                            which,
+                            msg,
+                            source: s,
+                            received,
+                            arrived: Instant::now(),
+                        });
+                        return;
+                    }
+                    match at {
+                        AtSource::Clock(v) => Some(v),
+                        _ => received,
+                    }
+                }
                 _ => received,
             };
-            match (ns, source) {
-                (None, Some(source)) if side.clock.is_sim() && received.is_some() => held
-                    .push_back(Held {
-                        which,
-                        msg,
-                        source,
-                        received,
-                        arrived: Instant::now(),
-                    }),
-                _ => deliver(side, which, &msg, ns, received),
-            }
+            deliver(side, which, &msg, ns, received);
         }
         Err(e) => {
             side.inputs.lock().reject(Rejection::Undecodable);
