@@ -497,3 +497,47 @@ fn avx2_pressure_pass_gives_the_portable_pass_values_bit_for_bit() {
     }
     assert!(contacts > 3000, "{contacts} contacts compared");
 }
+
+/// `knee_sim geometry --check`'s coverage report: the smooth built-in surface is answered
+/// by its maps everywhere near contact; the faceted GC6 meshes leave creases and open
+/// edges to the exact distance, and only the creases depend on the map tolerance.
+#[test]
+fn map_coverage_tells_creases_from_unmapped_surface() {
+    let m = builtin(0.0006);
+    let poses = m.coverage_poses();
+    assert_eq!(poses.len(), 7);
+    let c = m.map_coverage(&poses, 1e-4).unwrap();
+    assert!(c.near > 1000, "{c:?}");
+    assert_eq!(c.precise + c.coarse + c.unmapped, c.near);
+    assert!(c.precise * 1000 >= c.near * 999, "built-in: {c:?}");
+
+    let Some(g) = gc6(0.0006) else { return };
+    let poses = g.coverage_poses();
+    let c = g.map_coverage(&poses, 1e-4).unwrap();
+    assert_eq!(c.precise + c.coarse + c.unmapped, c.near);
+    assert!(c.coarse > 0 && c.unmapped > 0, "GC6: {c:?}");
+    // the report's "answered by the maps" is what the detection's map query answers
+    let mut answered = 0;
+    for st in &poses {
+        for i in 0..g.grid().nodes.len() {
+            if g.exact_depth(i, st, 1e-4).is_some() && g.map_depth(i, st).is_some() {
+                answered += 1;
+            }
+        }
+    }
+    assert_eq!(answered, c.precise);
+    // a looser tolerance turns creases into map answers; the unmapped surface stays
+    let mut p = Params::default();
+    p.geometry.implant = ImplantKind::Gc6Dm;
+    p.contact.mesh_size = 0.0006;
+    p.contact.map_tolerance = 5e-6;
+    let loose = ContactModel::new(&p.contact, &p.geometry, p.body.side).unwrap();
+    let l = loose.map_coverage(&poses, 1e-4).unwrap();
+    assert_eq!(l.near, c.near);
+    assert!(l.coarse < c.coarse, "loose {l:?} vs {c:?}");
+    assert_eq!(l.unmapped, c.unmapped);
+    // exact detection has no maps to report on
+    p.contact.detection = knee_core::contact::Detection::Exact;
+    let exact = ContactModel::new(&p.contact, &p.geometry, p.body.side).unwrap();
+    assert!(exact.map_coverage(&poses, 1e-4).is_none());
+}

@@ -10,6 +10,9 @@ use knee_core::geometry::{self, stl, Implant};
 
 use super::ParamArgs;
 
+/// Distance from the femur within which `--check` reports the height maps' coverage [m].
+const COVERAGE_WITHIN: f64 = 1e-4;
+
 /// Arguments of `knee_sim geometry`.
 #[derive(Debug, Clone, Args)]
 #[command(
@@ -24,7 +27,10 @@ non-manifold edges), how well the bearing surface's B-spline fits the insert, an
 placement checks a run makes: the femur must reach the insert when lowered with the knee \
 extended (else exit 2), it should rest near the insert frame's origin, and both condyles \
 should touch their dishes; a reversed anterior-posterior axis is flagged. simulate, study \
-and the node print the same warnings.
+and the node print the same warnings. Last, the height maps' coverage: over seven poses \
+(0-60° flexion, ±4° rotation at 15°, pressed 0.1 mm), the share of the nodes near the femur \
+that its height maps answer; the rest (mesh creases coarser than contact.map_tolerance, \
+surface the maps cannot see) take the exact distance, the detection's slow path.
 
 Examples:
   knee_sim geometry --check -p geometry.implant:=gc6_dm
@@ -153,6 +159,22 @@ impl GeometryArgs {
                 rest.y * 1e3,
                 rest.z * 1e3
             );
+            match model.map_coverage(&model.coverage_poses(), COVERAGE_WITHIN) {
+                Some(c) if c.near > 0 => {
+                    let pct = |n: usize| 100.0 * n as f64 / c.near as f64;
+                    println!(
+                        "height maps, 0-60° flexion and ±4° rotation, pressed 0.1 mm: of {} node positions within {:.1} mm of the femur, {:.1} % answered by the maps, {:.1} % at creases coarser than contact.map_tolerance ({:.2} µm) and {:.1} % where the maps have no usable surface (grazing rays, open edges, beyond the mapped range); those take the exact distance, the detection's slow path",
+                        c.near,
+                        COVERAGE_WITHIN * 1e3,
+                        pct(c.precise),
+                        pct(c.coarse),
+                        p.contact.map_tolerance * 1e6,
+                        pct(c.unmapped)
+                    );
+                }
+                Some(_) => println!("height maps: no node near the femur at the coverage poses"),
+                None => println!("height maps: off (contact.detection = exact)"),
+            }
             let mut warnings = model.warnings().to_vec();
             warnings.extend(knee_core::sim::ligament_placement_warning(&p, rest.y));
             if warnings.is_empty() {

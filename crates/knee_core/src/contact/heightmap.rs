@@ -86,6 +86,21 @@ pub struct HeightMap {
 /// A map query's result: signed distance and outward normal (femur frame).
 pub type MapHit = (f64, Vector3<f64>);
 
+/// How a height map answers at a point: the detection's three cases, for coverage
+/// reports ([`HeightMap::answer`]; the detection itself branches on the same tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapAnswer {
+    /// The map's depth, within its tolerance.
+    Precise,
+    /// The map covers the point, but a vertex of its cell is coarser than the tolerance
+    /// (a crease of a faceted mesh): near contact the exact distance is taken.
+    Coarse,
+    /// No usable surface on the map there (the ray misses the part, meets it at a
+    /// grazing angle or next to an open edge, or the point lies beyond the mapped
+    /// range): the exact distance is taken.
+    Unmapped,
+}
+
 /// What [`HeightMap::locate`] finds: first-order distance, the surface point on the ray,
 /// the normal there, whether all four cell corners are precise, and the interpolated g.
 type Located = (f64, Point3<f64>, Vector3<f64>, bool, f64);
@@ -417,6 +432,16 @@ impl HeightMap {
     #[inline]
     pub fn query_first_order(&self, p: &Point3<f64>) -> Option<MapHit> {
         self.locate(p).map(|(d, _, n, _, _)| (d, n))
+    }
+
+    /// Which of the detection's cases the map gives at `p` (femur frame): its own depth,
+    /// a coarse cell left to the exact distance near contact, or no surface at all.
+    pub fn answer(&self, p: &Point3<f64>) -> MapAnswer {
+        match self.locate(p) {
+            None => MapAnswer::Unmapped,
+            Some(_) if self.query(p).is_some() => MapAnswer::Precise,
+            Some(_) => MapAnswer::Coarse,
+        }
     }
 
     /// Signed distance and outward normal at `p` (femur frame), `None` where the map

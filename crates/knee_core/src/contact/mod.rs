@@ -134,7 +134,7 @@ use crate::kinematics;
 use crate::parallel::Worker;
 use crate::params::{check, Section};
 
-pub use heightmap::{HeightMap, MapOptions};
+pub use heightmap::{HeightMap, MapAnswer, MapOptions};
 pub use surface::{FemurSurface, FlatFace, MeshSurface, Sphere};
 
 /// How penetrations are computed.
@@ -607,6 +607,20 @@ impl std::fmt::Debug for ContactModel {
     }
 }
 
+/// Node positions near the femur and how the height maps answer them
+/// ([`ContactModel::map_coverage`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MapCoverage {
+    /// Node positions within the distance asked for (over all poses).
+    pub near: usize,
+    /// Of these, answered by the maps.
+    pub precise: usize,
+    /// Covered by a map cell coarser than `contact.map_tolerance`: exact distance.
+    pub coarse: usize,
+    /// Where the maps have no usable surface: exact distance.
+    pub unmapped: usize,
+}
+
 /// Number of nested coherence lists.
 pub const LEVELS: usize = 3;
 
@@ -879,6 +893,62 @@ impl ContactModel {
         let n = &self.grid.nodes[i];
         let map = maps.maps[n.condyle.index()].as_ref()?;
         map.query(&state.to_femur(&n.position))
+    }
+
+    /// How well the height maps cover the femur where it meets the insert: over `poses`,
+    /// every node whose exact signed distance is at most `within` [m] (in contact or
+    /// about to be), classified by [`MapAnswer`]. `None` when the detection is exact
+    /// (no maps). The nodes the maps leave to the exact distance are the slow path of
+    /// the detection: a parry3d query costs tens of times a map lookup.
+    pub fn map_coverage(&self, poses: &[FemurState], within: f64) -> Option<MapCoverage> {
+        let maps = self.maps.as_ref()?;
+        let mut c = MapCoverage::default();
+        for st in poses {
+            for (i, n) in self.grid.nodes.iter().enumerate() {
+                if self.exact_depth(i, st, within).is_none() {
+                    continue;
+                }
+                c.near += 1;
+                let answer = match maps.maps[n.condyle.index()].as_ref() {
+                    Some(m) => m.answer(&st.to_femur(&n.position)),
+                    None => MapAnswer::Unmapped,
+                };
+                match answer {
+                    MapAnswer::Precise => c.precise += 1,
+                    MapAnswer::Coarse => c.coarse += 1,
+                    MapAnswer::Unmapped => c.unmapped += 1,
+                }
+            }
+        }
+        Some(c)
+    }
+
+    /// The poses of [`Self::map_coverage`]'s report in `knee_sim geometry --check`: the
+    /// rest position's X and Z at 0, 15, 30, 45 and 60° flexion, and at 15° with ±4° of
+    /// internal–external rotation (a walking gait's stance range), each pressed 0.1 mm
+    /// below first touch.
+    pub fn coverage_poses(&self) -> Vec<FemurState> {
+        let rest = self.rest.position;
+        let poses = [
+            (0.0f64, 0.0f64),
+            (15.0, 0.0),
+            (30.0, 0.0),
+            (45.0, 0.0),
+            (60.0, 0.0),
+            (15.0, 4.0),
+            (15.0, -4.0),
+        ];
+        poses
+            .iter()
+            .filter_map(|(flexion, rotation)| {
+                let q = Vector3::new(flexion.to_radians(), 0.0, rotation.to_radians());
+                let y = self.touch_height(&kinematics::rotation(&q), rest.x, rest.z)?;
+                Some(FemurState::at_rest(
+                    Vector3::new(rest.x, y - 1e-4, rest.z),
+                    q,
+                ))
+            })
+            .collect()
     }
 
     /// Penetration of node `i` as the detection computes it (map, else exact), or None if
