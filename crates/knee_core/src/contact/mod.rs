@@ -210,6 +210,12 @@ pub struct ContactParams {
     pub max_penetration: f64,
     /// Largest interpolation error of the height maps [m]; where a faceted mesh's creases
     /// make it larger, the exact distance is used. Default 5e-7.
+    ///
+    /// The error it bounds is estimated at each map vertex, as an eighth of the second
+    /// difference of the mapped radius. A crease that falls between two vertices is
+    /// underestimated: on the GC6 meshes the largest depth error against the exact
+    /// distance over a sweep of poses is 1.1 µm at the default and 2.2 µm at 1 µm
+    /// (`tests/contact_heightmap.rs`; on the smooth built-in implant 0.6–0.9 µm).
     pub map_tolerance: f64,
 }
 
