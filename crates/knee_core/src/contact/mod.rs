@@ -215,7 +215,8 @@ pub struct ContactParams {
     /// difference of the mapped radius. A crease that falls between two vertices is
     /// underestimated: on the GC6 meshes the largest depth error against the exact
     /// distance over a sweep of poses is 1.1 µm at the default and 2.2 µm at 1 µm
-    /// (`tests/contact_heightmap.rs`; on the smooth built-in implant 0.6–0.9 µm).
+    /// (`tests/contact_heightmap.rs`). On the smooth built-in implant the largest error
+    /// over the contact bench's gait-like poses is 0.86–1.0 µm at h = 0.6–0.2 mm.
     pub map_tolerance: f64,
 }
 
